@@ -15,6 +15,7 @@ The paper gives no value for the noise; ``DEFAULT_NOISE_STD`` is ours.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -56,7 +57,7 @@ class Expert:
     env's current state: one action for a ``MazeEnv``, a batch for a ``MazeVectorEnv``.
     The noise comes from the expert's own generator, seeded by ``seed``."""
 
-    def __init__(self, noise_std: float = DEFAULT_NOISE_STD, seed: int | None = None) -> None:
+    def __init__(self, noise_std: float = DEFAULT_NOISE_STD, seed: int | Sequence[int] | None = None) -> None:
         if not (np.isfinite(noise_std) and noise_std >= 0):
             raise ValueError(f"noise_std must be a finite number >= 0, got {noise_std!r}")
         self.noise_std = float(noise_std)
