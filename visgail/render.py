@@ -3,7 +3,7 @@
 A ``10 x 10`` grid is drawn into an ``S x S`` RGB frame with ``S = 53 * scale``; a cell
 spans ``S / 10`` pixels (5.3 at scale 1), so pixel ``p`` belongs to cell
 ``floor((p + 0.5) * 10 / S)``. Tiles fill their cell, goals are inset squares, the
-indicator an inset diamond, and the agent a red disc of radius 0.4 cells centred on its
+indicator an inset diamond, and the agent a red disc of radius 0.32 cells centred on its
 (possibly real-valued) position, drawn last so it shows on top of what it stands on.
 """
 
@@ -15,7 +15,7 @@ import numpy as np
 
 from visgail.constants import BACKGROUND, COLOURS, DRAW_ORDER, GRID_SIZE, IMAGE_SIZE, SHAPES, Obj, Shape
 
-AGENT_RADIUS: float = 0.4
+AGENT_RADIUS: float = 0.32
 """Radius of the agent's disc, in cells."""
 
 
@@ -29,8 +29,8 @@ def _pixel_grid(scale: int) -> tuple[np.ndarray, np.ndarray, dict[Shape, np.ndar
     fx, fy = frac[None, :], frac[:, None]
     shapes = {
         Shape.TILE: np.ones((size, size), dtype=bool),
-        Shape.SQUARE: (np.abs(fx) <= 0.36) & (np.abs(fy) <= 0.36),
-        Shape.DIAMOND: (np.abs(fx) + np.abs(fy)) <= 0.42,
+        Shape.SQUARE: (np.abs(fx) <= 0.45) & (np.abs(fy) <= 0.45),
+        Shape.DIAMOND: (np.abs(fx) + np.abs(fy)) <= 0.5,
     }
     world = u - 0.5  # world coordinate of each pixel centre (cell centres are integers)
     return cell, world, shapes

@@ -1,0 +1,101 @@
+"""Expert datasets: deterministic, saved and loaded intact, bad files refused."""
+
+import numpy as np
+import pytest
+
+from visgail.datasets import DatasetError, expert_dataset, generate_dataset, load_dataset, save_dataset
+
+
+@pytest.fixture(scope="module")
+def small():
+    return generate_dataset(2, 20, obs_type="image", action_type="discrete", seed=3)
+
+
+def test_shapes_and_offsets(small):
+    assert small.n_trajectories == 20
+    assert small.observations.shape[1:] == (53, 53, 3) and small.observations.dtype == np.uint8
+    assert small.actions.shape == (len(small.observations),) and small.actions.dtype == np.int64
+    assert small.episode_starts[0] == 0 and small.episode_starts[-1] == len(small.observations)
+    assert small.successes.mean() >= 0.95
+    assert all(m.startswith("Go to Goal") for m in small.missions)
+    obs, act = small.trajectory(4)
+    assert len(obs) == len(act) == small.lengths[4]
+
+
+def test_same_seed_same_data_other_seed_other_data(small):
+    again = generate_dataset(2, 20, obs_type="image", action_type="discrete", seed=3)
+    other = generate_dataset(2, 20, obs_type="image", action_type="discrete", seed=4)
+    assert np.array_equal(again.observations, small.observations)
+    assert np.array_equal(again.actions, small.actions)
+    assert not np.array_equal(other.episode_starts, small.episode_starts) or not np.array_equal(
+        other.observations, small.observations)
+
+
+def test_trajectories_replay_in_the_env(small):
+    """Each stored trajectory starts from the layout of world i seeded with seed + i."""
+    import gymnasium as gym
+
+    import visgail
+
+    env = gym.make(visgail.GAMES[2], obs_type="image", action_type="discrete")
+    for i in (0, 7, 19):
+        obs, _ = env.reset(seed=3 + i)
+        traj_obs, traj_act = small.trajectory(i)
+        for t, a in enumerate(traj_act):
+            assert np.array_equal(obs, traj_obs[t])
+            obs, _, term, trunc, _ = env.step(int(a))
+        assert term == small.successes[i]
+
+
+def test_continuous_manyhot_section_4_2(tmp_path):
+    ds = generate_dataset(1, 50, obs_type="manyhot", action_type="continuous", seed=0, goal_pos=(5, 5), spawn_radius=3)
+    assert ds.observations.shape[1:] == (10, 10, 3)
+    assert ds.actions.shape[1:] == (2,) and np.abs(ds.actions).max() <= 1
+    assert (ds.observations[:, 5, 5, 1] == 1).all()
+    assert ds.meta.goal_pos == (5, 5) and ds.meta.spawn_radius == 3.0
+
+
+def test_round_trip(small, tmp_path):
+    path = save_dataset(small, tmp_path / "d.npz")
+    back = load_dataset(path, expect={"game": 2, "seed": 3, "obs_type": "image"})
+    assert back.meta == small.meta
+    assert back.missions == small.missions
+    for field in ("observations", "actions", "episode_starts", "successes"):
+        assert np.array_equal(getattr(back, field), getattr(small, field))
+    assert not list(tmp_path.glob("*.tmp"))
+
+
+def test_bad_files_are_refused(small, tmp_path):
+    path = save_dataset(small, tmp_path / "d.npz")
+    with pytest.raises(DatasetError, match="no expert dataset"):
+        load_dataset(tmp_path / "missing.npz")
+    with pytest.raises(DatasetError, match="seed=3, expected 5"):
+        load_dataset(path, expect={"seed": 5})
+    with pytest.raises(ValueError, match="unknown dataset field"):
+        load_dataset(path, expect={"colour": 5})
+    truncated = tmp_path / "t.npz"
+    truncated.write_bytes(path.read_bytes()[: path.stat().st_size // 2])
+    with pytest.raises(DatasetError, match="truncated or corrupt"):
+        load_dataset(truncated)
+    foreign = tmp_path / "f.npz"
+    np.savez(foreign, x=np.zeros(3))
+    with pytest.raises(DatasetError, match="not a visgail expert dataset"):
+        load_dataset(foreign)
+
+
+def test_cache_generates_once_and_reloads(tmp_path):
+    a = expert_dataset(1, 10, obs_type="manyhot", action_type="discrete", seed=1, directory=tmp_path, progress=False)
+    files = list(tmp_path.glob("*.npz"))
+    assert len(files) == 1
+    b = expert_dataset(1, 10, obs_type="manyhot", action_type="discrete", seed=1, directory=tmp_path, progress=False)
+    assert np.array_equal(a.observations, b.observations)
+    files[0].write_bytes(b"garbage")  # a damaged cache is rebuilt from the seed
+    c = expert_dataset(1, 10, obs_type="manyhot", action_type="discrete", seed=1, directory=tmp_path, progress=False)
+    assert np.array_equal(a.actions, c.actions)
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="n_trajectories"):
+        generate_dataset(1, 0, obs_type="image", action_type="discrete", seed=0)
+    with pytest.raises(ValueError, match="unknown game"):
+        generate_dataset(13, 5, obs_type="image", action_type="discrete", seed=0)
