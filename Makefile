@@ -10,12 +10,16 @@ export PYTHONHASHSEED := 0
 
 .PHONY: venv test figures lab bench clean
 
+# The notebooks, one per paper section, in dependency order. `make -j2 figures` runs
+# independent ones side by side; a notebook that needs another's output depends on it.
+NOTEBOOKS := 01_environment_rendering
+NB_TARGETS := $(NOTEBOOKS:%=nb-%)
+
 venv: $(STAMP)
 
 $(STAMP): requirements.txt
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q torch==2.13.0
 	$(VENV)/bin/pip install -q -r requirements.txt
 	$(PY) -c "import os, site; open(os.path.join(site.getsitepackages()[0], 'visgail-repo.pth'), 'w').write(os.getcwd() + '\n')"
@@ -24,8 +28,11 @@ $(STAMP): requirements.txt
 test: $(STAMP)
 	$(PY) -m pytest
 
-figures: $(STAMP)
-	$(PY) -m visgail.reproduce
+figures: $(NB_TARGETS)
+	@echo "figures/ and results/ refreshed"
+
+nb-%: $(STAMP)
+	$(PY) tools/run_notebook.py $*
 
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks

@@ -1,0 +1,54 @@
+"""Run one notebook headlessly through papermill at its default (paper) settings.
+
+    python tools/run_notebook.py 01_environment_rendering [-p quick true] [-p seed 1]
+
+The executed copy goes to build/notebooks/ (ignored by git); the notebook itself writes
+its figures into figures/ and its numbers into results/. Prints the wall time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from visgail import paths  # noqa: E402
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("name", help="notebook name without .ipynb, e.g. 01_environment_rendering")
+    parser.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("KEY", "VALUE"),
+                        help="papermill parameter; VALUE is parsed as JSON when it can be")
+    parser.add_argument("--timeout", type=int, default=3600, help="per-cell timeout in seconds")
+    args = parser.parse_args(argv)
+    import papermill
+
+    src = paths.NOTEBOOKS / f"{args.name}.ipynb"
+    if not src.is_file():
+        known = sorted(p.stem for p in paths.NOTEBOOKS.glob("*.ipynb"))
+        parser.error(f"no notebook {args.name!r}: choose one of {known}")
+    params = {}
+    for key, value in args.parameter:
+        try:
+            params[key] = json.loads(value)
+        except json.JSONDecodeError:
+            params[key] = value
+    out = paths.BUILD / "notebooks" / src.name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    papermill.execute_notebook(
+        str(src), str(out), parameters=params, kernel_name="python3", cwd=str(paths.NOTEBOOKS),
+        progress_bar=False, execution_timeout=args.timeout, start_timeout=60,
+    )
+    print(f"{args.name}: {time.perf_counter() - start:.1f} s wall", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
