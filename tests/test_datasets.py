@@ -99,3 +99,12 @@ def test_bad_arguments():
         generate_dataset(1, 0, obs_type="image", action_type="discrete", seed=0)
     with pytest.raises(ValueError, match="unknown game"):
         generate_dataset(13, 5, obs_type="image", action_type="discrete", seed=0)
+
+
+def test_positions_match_the_manyhot_agent_channel():
+    from visgail.analysis import visited_cells
+
+    ds = generate_dataset(1, 30, obs_type="manyhot", action_type="discrete", seed=2)
+    counts = visited_cells(ds)
+    assert np.array_equal(counts, ds.observations[..., 0].astype(int).sum(0))
+    assert counts.sum() == len(ds.observations)

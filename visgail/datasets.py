@@ -22,7 +22,7 @@ from tqdm.auto import tqdm
 
 from visgail import paths
 from visgail.constants import MAX_STEPS
-from visgail.expert import DEFAULT_NOISE_STD, Expert
+from visgail.expert import DEFAULT_NOISE_STD, Expert, find_world
 
 FORMAT = "visgail-expert-dataset"
 VERSION = 1
@@ -54,6 +54,7 @@ class ExpertDataset:
     Attributes:
         observations: ``(T, *obs_shape)`` uint8, the state before ``actions[t]``.
         actions: ``(T, 2)`` float32 in ``[-1, 1]`` (continuous) or ``(T,)`` int64.
+        positions: ``(T, 2)`` float32, the agent's ``(x, y)`` in each observation.
         episode_starts: ``(N + 1,)`` int64 offsets: trajectory ``i`` is rows
             ``episode_starts[i]:episode_starts[i + 1]``.
         successes: ``(N,)`` bool, whether trajectory ``i`` reached its goal.
@@ -63,6 +64,7 @@ class ExpertDataset:
 
     observations: np.ndarray
     actions: np.ndarray
+    positions: np.ndarray
     episode_starts: np.ndarray
     successes: np.ndarray
     missions: tuple[str, ...]
@@ -117,12 +119,14 @@ def generate_dataset(
     missions = tuple(str(m) for m in info["mission"])
     active = np.ones(n_trajectories, dtype=bool)
     successes = np.zeros(n_trajectories, dtype=bool)
-    chunks_obs, chunks_act, chunks_world = [], [], []
+    chunks_obs, chunks_act, chunks_pos, chunks_world = [], [], [], []
+    world_state = find_world(env)
     bar = tqdm(total=n_trajectories, desc=f"expert data, game {game}", disable=not progress, unit="traj")
     while active.any():
         act = expert(env)
         chunks_obs.append(obs[active])
         chunks_act.append(act[active])
+        chunks_pos.append(world_state.agent[active].astype(np.float32))
         chunks_world.append(np.nonzero(active)[0])
         obs, _, terminated, truncated, info = env.step(act)
         ended = active & (terminated | truncated)
@@ -142,6 +146,7 @@ def generate_dataset(
     return ExpertDataset(
         observations=np.concatenate(chunks_obs)[order],
         actions=np.concatenate(chunks_act)[order],
+        positions=np.concatenate(chunks_pos)[order],
         episode_starts=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
         successes=successes,
         missions=missions,
@@ -162,6 +167,7 @@ def save_dataset(dataset: ExpertDataset, path: str | Path) -> Path:
                 header=np.array(header),
                 observations=dataset.observations,
                 actions=dataset.actions,
+                positions=dataset.positions,
                 episode_starts=dataset.episode_starts,
                 successes=dataset.successes,
                 missions=np.array(dataset.missions, dtype=np.str_),
@@ -186,7 +192,7 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
             arrays = {k: z[k] for k in z.files}
     except (zipfile.BadZipFile, EOFError, OSError, ValueError) as e:
         raise DatasetError(f"{path} is not a readable dataset (truncated or corrupt?): {e}") from e
-    need = {"header", "observations", "actions", "episode_starts", "successes", "missions"}
+    need = {"header", "observations", "actions", "positions", "episode_starts", "successes", "missions"}
     if not need <= arrays.keys():
         raise DatasetError(f"{path} is not a visgail expert dataset: missing {sorted(need - arrays.keys())}")
     try:
@@ -203,7 +209,7 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
     n = meta.n_trajectories
     if starts.shape != (n + 1,) or starts[0] != 0 or starts[-1] != len(obs) or (np.diff(starts) < 1).any():
         raise DatasetError(f"{path}: episode offsets do not match {n} trajectories of {len(obs)} steps")
-    if len(act) != len(obs) or arrays["successes"].shape != (n,) or arrays["missions"].shape != (n,):
+    if len(act) != len(obs) or len(arrays["positions"]) != len(obs) or arrays["successes"].shape != (n,) or arrays["missions"].shape != (n,):
         raise DatasetError(f"{path}: arrays disagree in length")
     for key, want in (expect or {}).items():
         if key not in m:
@@ -211,7 +217,7 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
         have = getattr(meta, key)
         if (tuple(want) if isinstance(want, list) else want) != have:
             raise DatasetError(f"{path} has {key}={have!r}, expected {want!r}")
-    return ExpertDataset(obs, act, starts, arrays["successes"], tuple(str(s) for s in arrays["missions"]), meta)
+    return ExpertDataset(obs, act, arrays["positions"], starts, arrays["successes"], tuple(str(s) for s in arrays["missions"]), meta)
 
 
 def expert_dataset(
