@@ -1,0 +1,55 @@
+"""Run a notebook of ``notebooks/`` through papermill, for the notebook tests.
+
+``run_notebook("01_environment_rendering", {"quick": True, ...}, timeout=120)`` executes
+``notebooks/01_environment_rendering.ipynb`` with the ``python3`` kernel, from the
+notebooks folder (so a notebook sees the same working directory as in JupyterLab), and
+writes the executed copy to ``build/notebooks/`` (ignored by git); the source notebook
+is never written. Papermill's own cell timeout is off by default, so one is always set.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import nbformat
+import papermill
+
+from visgail import paths
+
+NOTEBOOK_DIR: Path = paths.NOTEBOOKS
+OUT_DIR: Path = paths.BUILD / "notebooks"
+
+
+def run_notebook(name: str, parameters: dict[str, Any], timeout: int = 120) -> nbformat.NotebookNode:
+    """Execute ``notebooks/<name>.ipynb`` with ``parameters`` injected after its
+    ``parameters`` cell; ``timeout`` (seconds) bounds each cell. Returns the executed
+    notebook (also saved as ``build/notebooks/<name>.ipynb``); a failing cell raises
+    ``papermill.PapermillExecutionError``."""
+    src = NOTEBOOK_DIR / f"{name}.ipynb"
+    if not src.is_file():
+        known = sorted(p.stem for p in NOTEBOOK_DIR.glob("*.ipynb"))
+        raise ValueError(f"no notebook {name!r} in {NOTEBOOK_DIR}: choose one of {known}")
+    OUT_DIR.mkdir(parents=True, exist_ok=True)
+    out = OUT_DIR / f"{name}.ipynb"
+    return papermill.execute_notebook(
+        str(src),
+        str(out),
+        parameters=parameters,
+        kernel_name="python3",
+        cwd=str(NOTEBOOK_DIR),
+        progress_bar=False,
+        execution_timeout=timeout,
+        start_timeout=60,
+    )
+
+
+def stream_text(nb: nbformat.NotebookNode) -> str:
+    """Everything the executed notebook printed (stdout and stderr streams), joined."""
+    return "".join(
+        out.get("text", "")
+        for cell in nb.cells
+        if cell.cell_type == "code"
+        for out in cell.get("outputs", [])
+        if out.get("output_type") == "stream"
+    )
