@@ -37,7 +37,14 @@ nb-%: $(STAMP)
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks
 
-bench: $(STAMP)
+# Minigrid lives in its own venv (it is only a yardstick for the env benchmark).
+MINIGRID_PY := build/venv-minigrid/bin/python
+$(MINIGRID_PY): benchmarks/requirements-minigrid.txt
+	rm -rf build/venv-minigrid
+	$(PYTHON) -m venv build/venv-minigrid
+	build/venv-minigrid/bin/pip install -q -r benchmarks/requirements-minigrid.txt
+
+bench: $(STAMP) $(MINIGRID_PY)
 	$(PY) benchmarks/bench_env.py
 
 clean:

@@ -89,7 +89,8 @@ def test_vector_env_autoresets_in_the_same_step():
             seen_done = True
             done = term | trunc
             assert np.array_equal(info["_final_obs"], done)
-            assert info["final_obs"].shape == obs.shape
+            assert all(f.shape == obs.shape[1:] for f in info["final_obs"][done])
+            assert all(f is None for f in info["final_obs"][~done])
             assert np.array_equal(info["final_info"]["success"][done], term[done])
     assert seen_done
 

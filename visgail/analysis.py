@@ -46,7 +46,7 @@ def layout_with_agent_everywhere(
     world.reset_worlds(np.arange(world.num_worlds))
     ys, xs = np.mgrid[0:GRID_SIZE, 0:GRID_SIZE]
     world.agent = np.stack([xs.ravel(), ys.ravel()], axis=1).astype(np.float64)
-    obs = world.images().copy() if obs_type == "image" else world.manyhot()
+    obs = world.images() if obs_type == "image" else world.manyhot()
     return world, obs
 
 

@@ -105,7 +105,10 @@ class _WorldMixin:
         )
 
     def _observe(self) -> np.ndarray:
-        return self.world.images().copy() if self.obs_type == "image" else self.world.manyhot()
+        return self.world.images() if self.obs_type == "image" else self.world.manyhot()
+
+    def _observe_some(self, index: np.ndarray) -> np.ndarray:
+        return self.world.images(index) if self.obs_type == "image" else self.world.manyhot()[index]
 
 
 class MazeEnv(_WorldMixin, gym.Env):
@@ -234,7 +237,9 @@ class MazeVectorEnv(_WorldMixin, VectorEnv):
         info: dict[str, Any] = {"success": success, "steps": steps}
         if done.any():
             idx = np.nonzero(done)[0]
-            final = self._observe()
+            # like gymnasium's SyncVectorEnv: an object array, filled where an episode ended
+            final = np.full(self.num_envs, None, dtype=object)
+            final[idx] = list(self._observe_some(idx))
             info["final_obs"] = final
             info["_final_obs"] = done.copy()
             info["final_info"] = {
@@ -255,4 +260,4 @@ class MazeVectorEnv(_WorldMixin, VectorEnv):
 
     def render(self):
         """``(num_envs, 53, 53, 3)`` frames of the current states."""
-        return self.world.images().copy() if self.render_mode == "rgb_array" else None
+        return self.world.images() if self.render_mode == "rgb_array" else None

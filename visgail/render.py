@@ -85,13 +85,14 @@ def draw_agents(frames: np.ndarray, positions: np.ndarray, *, scale: int = 1) ->
     dx = world[px] - pos[:, 0:1]
     dy = world[py] - pos[:, 1:2]
     inside = dx[:, None, :] ** 2 + dy[:, :, None] ** 2 <= AGENT_RADIUS**2  # (n, y, x)
-    n_idx, iy, ix = np.nonzero(inside)
-    frames[b[n_idx], py[n_idx, iy], px[n_idx, ix]] = COLOURS[Obj.AGENT]
+    size = frames.shape[1]
+    flat = (b[:, None, None] * size + py[:, :, None]) * size + px[:, None, :]  # (n, y, x) pixel numbers
+    frames.reshape(-1, 3)[flat[inside]] = COLOURS[Obj.AGENT]
 
 
 def agent_patch(positions: np.ndarray, *, scale: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    """Pixel rows and columns, ``(n, patch)`` each, that can hold each agent's disc; used
-    to undraw an agent by copying the patch back from a background frame."""
+    """Pixel rows and columns, ``(n, patch)`` each, of the square that holds each
+    agent's disc."""
     size = IMAGE_SIZE * scale
     px_per_cell = size / GRID_SIZE
     patch = int(np.ceil(2 * AGENT_RADIUS * px_per_cell)) + 2

@@ -64,9 +64,12 @@ def update_from_batch(
     *,
     generator: torch.Generator | None = None,
     device: str | torch.device = "cpu",
+    recompute_log_probs: bool = False,
 ) -> dict[str, float]:
     """GAE on ``rewards`` with the current ``value_net``, one ``trpo_step`` on the
-    batch's own log-probabilities, then one ``value_step`` towards the GAE returns.
+    batch's own log-probabilities (or, with ``recompute_log_probs``, the current
+    policy's: needed when a shared encoder moved since the rollout, as InfoGAIL does),
+    then one ``value_step`` towards the GAE returns.
     Returns the merged stats of both steps plus ``mean_reward`` and ``mean_value``."""
     rewards = np.asarray(rewards, dtype=np.float64)
     if rewards.shape != batch.rewards.shape:
@@ -83,7 +86,7 @@ def update_from_batch(
         obs,
         actions,
         torch.as_tensor(adv.reshape(-1), device=device),
-        torch.as_tensor(batch.log_probs.reshape(-1), device=device),
+        None if recompute_log_probs else torch.as_tensor(batch.log_probs.reshape(-1), device=device),
         config,
         generator=generator,
     )

@@ -21,7 +21,7 @@ import numpy as np
 
 from visgail.constants import ACTION_DELTAS, GRID_SIZE, MAX_STEPS, Obj
 from visgail.games import Cell, Game, Layout
-from visgail.render import agent_patch, draw_agents, render_static
+from visgail.render import draw_agents, render_static
 
 
 def cell_of(positions: np.ndarray) -> np.ndarray:
@@ -68,8 +68,7 @@ class World:
         self.missions: list[str] = [""] * n
         self.layouts: list[Layout | None] = [None] * n
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(n)]
-        self._background: np.ndarray | None = None  # frames without the agent
-        self._frames: np.ndarray | None = None  # frames with the agent, kept up to date
+        self._background: np.ndarray | None = None  # frames without the agent, rendered once per layout
 
     # -- layouts -------------------------------------------------------------------
     def reset_worlds(self, index: Sequence[int] | np.ndarray) -> None:
@@ -92,8 +91,6 @@ class World:
             self.steps[i] = 0
         if self._background is not None and len(index):
             self._background[index] = render_static(self.static[index], self.game.objects, scale=self.image_scale)
-            self._frames[index] = self._background[index]
-            draw_agents(self._frames, np.where(np.isin(np.arange(self.num_worlds), index)[:, None], self.agent, np.nan), scale=self.image_scale)
 
     # -- dynamics ------------------------------------------------------------------
     def move(self, actions: np.ndarray) -> np.ndarray:
@@ -101,7 +98,6 @@ class World:
 
         ``actions`` is ``(B,)`` int in ``0..3`` (discrete) or ``(B, 2)`` float in
         ``[-1, 1]`` (continuous)."""
-        old = self.agent.copy() if self._frames is not None else None
         if self.continuous:
             self.agent = np.clip(self.agent + actions, 0.0, GRID_SIZE - 1)
         else:
@@ -112,10 +108,7 @@ class World:
         pending = self.progress < self.n_waypoints
         nxt = self.waypoints[rows, np.minimum(self.progress, self.waypoints.shape[1] - 1)]
         self.progress += pending & (nxt == cells).all(axis=1)
-        success = (self.progress == self.n_waypoints) & self.region[rows, cells[:, 1], cells[:, 0]]
-        if old is not None:
-            self._redraw_agents(old)
-        return success
+        return (self.progress == self.n_waypoints) & self.region[rows, cells[:, 1], cells[:, 0]]
 
     # -- observations --------------------------------------------------------------
     def manyhot(self) -> np.ndarray:
@@ -125,20 +118,18 @@ class World:
         state[np.arange(self.num_worlds), cells[:, 1], cells[:, 0], 0] = 1
         return state
 
-    def images(self) -> np.ndarray:
-        """``(B, S, S, 3)`` uint8 frames, the agent drawn at its real position. The
-        returned array is the world's own buffer: copy it before the next move."""
-        if self._frames is None:
+    def images(self, index: np.ndarray | None = None) -> np.ndarray:
+        """``(B, S, S, 3)`` uint8 frames (a new array), the agent drawn at its real
+        position; with ``index``, only those worlds' frames. The static part of each
+        frame is rendered once per layout and kept."""
+        if self._background is None:
             self._background = render_static(self.static, self.game.objects, scale=self.image_scale)
-            self._frames = self._background.copy()
-            draw_agents(self._frames, self.agent, scale=self.image_scale)
-        return self._frames
-
-    def _redraw_agents(self, old_positions: np.ndarray) -> None:
-        py, px = agent_patch(old_positions, scale=self.image_scale)
-        b = np.arange(self.num_worlds)[:, None, None]
-        self._frames[b, py[:, :, None], px[:, None, :]] = self._background[b, py[:, :, None], px[:, None, :]]
-        draw_agents(self._frames, self.agent, scale=self.image_scale)
+        if index is None:
+            frames, agents = self._background.copy(), self.agent
+        else:
+            frames, agents = self._background[index], self.agent[index]
+        draw_agents(frames, agents, scale=self.image_scale)
+        return frames
 
     # -- targets (for the expert) --------------------------------------------------
     def current_targets(self) -> np.ndarray:
