@@ -1,0 +1,81 @@
+"""Behavioural Cloning: it beats the random agent on images, splits by trajectory, keeps
+the best validation weights, and names its bad arguments."""
+
+import numpy as np
+import pytest
+import torch
+
+from visgail.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
+from visgail.datasets import generate_dataset
+from visgail.evaluate import evaluate, random_policy, torch_policy
+from visgail.nets import ImageEncoder, ManyHotEncoder, Policy
+
+
+def test_bc_on_image_expert_data_beats_the_random_agent():
+    """Section 4.2's setting: Goal0 fixed at (5, 5), the agent spawned anywhere, image
+    input, continuous actions. 300 trajectories: with 100 (about 400 training frames) the
+    CNN memorises them and does not generalise to new start cells (see the report);
+    300 cover the grid. Paper: BC 64.70 +- 117.68 steps against random 155.18 +- 90.90."""
+    data = generate_dataset(1, 300, obs_type="image", action_type="continuous", seed=0, goal_pos=(5, 5))
+    torch.manual_seed(0)
+    policy = Policy(ImageEncoder(), discrete=False)
+    result = train_bc(policy, data, BCConfig(epochs=25, batch_size=256, lr=1e-3), seed=0, progress=False)
+    assert result.history[result.best_epoch]["val_mse"] < 0.2 < result.history[0]["val_mse"]
+    bc = evaluate(torch_policy(policy, deterministic=True), 1, 200, goal_pos=(5, 5))
+    rand = evaluate(random_policy("continuous", seed=0), 1, 200, goal_pos=(5, 5))
+    assert bc.success_rate >= 0.9 and rand.success_rate < 0.9
+    assert bc.mean < 0.25 * rand.mean, (bc, rand)
+
+
+@pytest.fixture(scope="module")
+def small():
+    return generate_dataset(1, 20, obs_type="manyhot", action_type="discrete", seed=0)
+
+
+def _discrete_policy(data, seed=0):
+    torch.manual_seed(seed)
+    return Policy(ManyHotEncoder(data.observations.shape[-1]), discrete=True)
+
+
+def test_split_is_by_trajectory_and_reproducible(small):
+    train, val = split_trajectories(20, 0.2, np.random.default_rng(0))
+    assert len(val) == 4 and len(train) == 16 and sorted({*train, *val}) == list(range(20))
+    rows = trajectory_rows(small, val)
+    assert len(rows) == small.lengths[val].sum()
+    assert np.array_equal(small.observations[rows[: small.lengths[val[0]]]], small.trajectory(val[0])[0])
+    again = split_trajectories(20, 0.2, np.random.default_rng(0))
+    assert all(np.array_equal(x, y) for x, y in zip((train, val), again))
+    assert len(split_trajectories(2, 0.2, np.random.default_rng(0))[1]) == 1
+
+
+def test_keeps_the_best_validation_weights(small):
+    """A large learning rate on 16 training trajectories overfits, so the best epoch
+    comes before the last; the policy must hold that epoch's weights, not the last."""
+    cfg = BCConfig(epochs=12, batch_size=16, lr=1e-2)
+    policy = _discrete_policy(small)
+    res = train_bc(policy, small, cfg, seed=0, progress=False)
+    losses = [h["val_loss"] for h in res.history]
+    assert len(res.history) == 12 and set(res.history[0]) == {"epoch", "lr", "train_loss", "val_loss", "val_acc"}
+    assert res.best_epoch == int(np.argmin(losses)) < 11 and res.best_val_loss == min(losses)
+    assert res.history[-1]["train_loss"] < 0.5 * res.history[0]["train_loss"]
+    now = validate(policy, small, trajectory_rows(small, res.val_trajectories), cfg)
+    assert now["val_loss"] == pytest.approx(res.best_val_loss, rel=1e-5)
+    assert 0.0 <= now["val_acc"] <= 1.0
+    again = train_bc(_discrete_policy(small), small, cfg, seed=0, progress=False)
+    assert again.history == res.history  # deterministic given the seeds
+
+
+def test_bad_arguments_are_named(small):
+    policy = _discrete_policy(small)
+    with pytest.raises(ValueError, match="'mse' needs a continuous policy"):
+        train_bc(policy, small, BCConfig(loss="mse"), seed=0, progress=False)
+    with pytest.raises(ValueError, match="unknown BC loss 'l1'.*nll.*mse"):
+        train_bc(policy, small, BCConfig(loss="l1"), seed=0, progress=False)
+    with pytest.raises(ValueError, match="discrete actions but the policy is continuous"):
+        train_bc(Policy(ManyHotEncoder(small.observations.shape[-1]), discrete=False), small, seed=0)
+    with pytest.raises(ValueError, match="val_fraction"):
+        train_bc(policy, small, BCConfig(val_fraction=1.0), seed=0, progress=False)
+    with pytest.raises(ValueError, match="epochs"):
+        train_bc(policy, small, BCConfig(epochs=0), seed=0, progress=False)
+    with pytest.raises(ValueError, match="at least 2 trajectories"):
+        split_trajectories(1, 0.2, np.random.default_rng(0))

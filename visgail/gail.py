@@ -1,0 +1,343 @@
+"""GAIL and its InfoGAIL/WGAN variant on the paper's games (Sections 3.2-3.3, Fig. 2).
+
+One iteration, in InfoGAIL's order (``wgail_info_0/models.py``):
+
+1. roll out the policy in ``num_envs`` fresh layouts for ``n_steps`` steps each;
+2. train the discriminator (GAN) or critic (WGAN) on expert vs policy pairs;
+3. score the rollout's pairs and turn the scores into rewards (``config.reward``; signs
+   in ``visgail.adversarial``);
+4. one TRPO step on those rewards and one value-baseline fit (``visgail.trpo_loop``).
+
+Everything random in iteration ``i`` is drawn from generators seeded by ``(seed, i)``
+(layouts, action noise, minibatches, the Fisher subsample), so a run resumed from a
+checkpoint repeats exactly what the uninterrupted run does. The policy sees the
+discriminator the env-clipped actions it actually took, never the raw Gaussian samples,
+so that out-of-box samples do not give themselves away.
+
+A run lives in a directory: ``metrics.jsonl`` (one JSON object per iteration),
+``checkpoint.pt`` (all networks, optimizers, RNG states, the metrics so far and the
+config; written atomically every ``checkpoint_every`` iterations and at the end).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from tqdm.auto import trange
+
+from visgail.adversarial import (
+    REWARD_KINDS,
+    GANConfig,
+    WGANConfig,
+    discriminator_optimizer,
+    discriminator_reward,
+    train_discriminator,
+)
+from visgail.checkpoint import (
+    CheckpointError,
+    capture_rng,
+    config_to_dict,
+    load_checkpoint,
+    save_checkpoint,
+)
+from visgail.constants import MAX_STEPS
+from visgail.datasets import ExpertDataset
+from visgail.nets import Discriminator, Policy, ValueNet, make_encoder
+from visgail.rollout import collect_rollout, start_rollout
+from visgail.trpo import TRPOConfig, check_finite
+from visgail.trpo_loop import episode_metrics, update_from_batch
+
+DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan")
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    """A GAIL run. Defaults are the paper's model: InfoGAIL's WGAN critic with a shared
+    image encoder (Fig. 2) on Game 1 with continuous control."""
+
+    game: int = 1
+    """The paper's game number (Section 3.1)."""
+    obs_type: str = "image"
+    """``"image"`` (Section 3.2) or ``"manyhot"`` (Section 4.1)."""
+    action_type: str = "continuous"
+    """``"continuous"`` or ``"discrete"`` (Section 3.4)."""
+    manyhot_layers: int = 1
+    """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1."""
+    discriminator: str = "wgan"
+    """``"wgan"`` (InfoGAIL's critic, the paper's choice) or ``"gan"`` (original GAIL)."""
+    reward: str | None = None
+    """Reward form (``visgail.adversarial.REWARD_KINDS``); None: the discriminator's default."""
+    shared_encoder: bool = True
+    """Policy and discriminator share the CNN and both losses update it (Fig. 2)."""
+    clip_shared_encoder: bool = False
+    """WGAN: also clip the shared encoder's weights (otherwise only the critic's head)."""
+    iterations: int = 150
+    """GAIL iterations (Section 4.2 trains for 150)."""
+    num_envs: int = 10
+    """Layouts rolled out per iteration (InfoGAIL collects 10 paths)."""
+    n_steps: int = 32
+    """Steps per layout per iteration (ours: CPU budget; InfoGAIL runs paths to 300)."""
+    max_steps: int = MAX_STEPS
+    """Episode cap."""
+    goal_pos: tuple[int, int] | None = None
+    """Fix Goal0 here in the policy's layouts (Section 4.2: (5, 5))."""
+    spawn_radius: float | None = None
+    """Spawn the policy within this radius of Goal0 (None: anywhere)."""
+    log_std_init: float = -0.5
+    """Initial log-std of the Gaussian policy."""
+    learn_log_std: bool = True
+    """Train the log-std (InfoGAIL instead fixes and schedules it)."""
+    trpo: TRPOConfig = field(default_factory=lambda: TRPOConfig(fvp_subsample=0.1))
+    """TRPO settings; Fisher products on a 10% subsample (openai/imitation ``optim.py``)."""
+    wgan: WGANConfig = field(default_factory=WGANConfig)
+    """The WGAN critic's settings (InfoGAIL)."""
+    gan: GANConfig = field(default_factory=GANConfig)
+    """The GAN discriminator's settings."""
+    checkpoint_every: int = 10
+    """Iterations between checkpoints."""
+
+    def __post_init__(self) -> None:
+        if self.discriminator not in DISCRIMINATORS:
+            raise ValueError(f"unknown discriminator {self.discriminator!r}: choose one of {list(DISCRIMINATORS)}")
+        if self.reward is not None and self.reward not in REWARD_KINDS:
+            raise ValueError(f"unknown reward {self.reward!r}: choose one of {list(REWARD_KINDS)} or None")
+        for name in ("iterations", "num_envs", "n_steps", "checkpoint_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+    @property
+    def reward_kind(self) -> str:
+        """The reward form in use."""
+        return self.reward or (self.wgan.reward if self.discriminator == "wgan" else self.gan.reward)
+
+    @property
+    def disc_config(self) -> WGANConfig | GANConfig:
+        return self.wgan if self.discriminator == "wgan" else self.gan
+
+
+@dataclass
+class GAILModels:
+    """The networks of a run and their optimizers (the policy's is TRPO, stateless)."""
+
+    policy: Policy
+    value: ValueNet
+    disc: Discriminator
+    value_opt: torch.optim.Optimizer
+    disc_opt: torch.optim.Optimizer
+
+    def state(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(),
+            "value": self.value.state_dict(),
+            "disc": self.disc.state_dict(),
+            "value_opt": self.value_opt.state_dict(),
+            "disc_opt": self.disc_opt.state_dict(),
+        }
+
+    def load(self, state: dict) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.value.load_state_dict(state["value"])
+        self.disc.load_state_dict(state["disc"])
+        self.value_opt.load_state_dict(state["value_opt"])
+        self.disc_opt.load_state_dict(state["disc_opt"])
+
+
+def make_env(config: GAILConfig, num_envs: int | None = None):
+    """The policy's batched env for ``config``."""
+    from visgail import GAMES
+
+    return gym.make_vec(
+        GAMES[config.game], num_envs=num_envs or config.num_envs, vectorization_mode="vector_entry_point",
+        obs_type=config.obs_type, action_type=config.action_type, max_steps=config.max_steps,
+        goal_pos=config.goal_pos, spawn_radius=config.spawn_radius,
+    )
+
+
+def build_policy(config: GAILConfig, obs_shape: tuple[int, ...], encoder: torch.nn.Module | None = None) -> Policy:
+    """The generator of Section 3.2 on a fresh encoder (or ``encoder``)."""
+    enc = encoder or make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
+    return Policy(enc, discrete=config.action_type == "discrete", log_std_init=config.log_std_init,
+                  learn_log_std=config.learn_log_std)
+
+
+def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -> GAILModels:
+    """Fresh networks, initialised from ``seed``."""
+    torch.manual_seed(seed)
+    policy = build_policy(config, obs_shape)
+    disc_enc = policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape,
+                                                                         config.manyhot_layers)
+    disc = Discriminator(disc_enc, discrete=policy.discrete)
+    value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
+    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr)
+    return GAILModels(policy, value, disc, value_opt, discriminator_optimizer(disc.parameters(), config.disc_config))
+
+
+def iteration_seed(seed: int, iteration: int, stream: int) -> int:
+    """A 63-bit seed for one random stream of one iteration."""
+    return int(np.random.SeedSequence([seed, iteration, stream]).generate_state(2, np.uint64)[0] >> np.uint64(1))
+
+
+def check_expert(config: GAILConfig, expert: ExpertDataset) -> None:
+    m = expert.meta
+    for name in ("game", "obs_type", "action_type"):
+        if getattr(m, name) != getattr(config, name):
+            raise ValueError(f"expert data has {name}={getattr(m, name)!r} but the run has {getattr(config, name)!r}")
+
+
+def _env_actions(actions: np.ndarray, discrete: bool) -> np.ndarray:
+    return actions.astype(np.int64) if discrete else np.clip(actions, -1.0, 1.0).astype(np.float32)
+
+
+def gail_iteration(
+    models: GAILModels, venv, expert: ExpertDataset, config: GAILConfig, *, iteration: int, seed: int
+) -> dict[str, float]:
+    """One GAIL iteration (module docstring), updating ``models`` in place; returns its
+    metrics. Raises ``FloatingPointError`` naming the iteration and quantity on NaN/Inf."""
+    t0 = time.perf_counter()
+    gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
+    rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
+    state = start_rollout(venv, iteration_seed(seed, iteration, 2) % (2**31))
+    batch, _ = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
+    t1 = time.perf_counter()
+    t, n = batch.num_steps, batch.num_envs
+    obs = batch.obs.reshape(t * n, *batch.obs.shape[2:])
+    act = _env_actions(batch.actions.reshape(t * n, *batch.actions.shape[2:]), models.policy.discrete)
+    exp_act = expert.actions.astype(np.int64) if models.policy.discrete else expert.actions.astype(np.float32)
+    dcfg = config.disc_config
+    clip_params = None
+    if config.shared_encoder and not config.clip_shared_encoder:
+        clip_params = list(models.disc.net.parameters())
+    try:
+        disc_stats = train_discriminator(models.disc, models.disc_opt, (expert.observations, exp_act), (obs, act),
+                                         dcfg, iteration=iteration, rng=rng, clip_params=clip_params)
+        check_finite("discriminator loss", disc_stats["loss"])
+        t2 = time.perf_counter()
+        rewards = discriminator_reward(models.disc, obs, act, config.reward_kind).reshape(t, n)
+        check_finite("rewards", rewards)
+        t3 = time.perf_counter()
+        policy_stats = update_from_batch(models.policy, models.value, models.value_opt, batch, rewards, config.trpo,
+                                         generator=gen, recompute_log_probs=config.shared_encoder)
+        for key in ("kl", "entropy", "value_loss"):
+            if key in policy_stats:
+                check_finite(key, policy_stats[key])
+    except FloatingPointError as err:
+        raise FloatingPointError(f"iteration {iteration}: {err}") from None
+    t4 = time.perf_counter()
+    row = {"iteration": iteration, "env_steps": (iteration + 1) * t * n, **episode_metrics(batch)}
+    row |= {f"disc_{k}": v for k, v in disc_stats.items()}
+    row |= policy_stats
+    row |= {"rollout_s": t1 - t0, "critic_s": t2 - t1, "reward_s": t3 - t2, "policy_s": t4 - t3, "time_s": t4 - t0}
+    return {k: _json_number(v) for k, v in row.items()}
+
+
+def _json_number(value):
+    """Plain floats for the metrics table, with NaN (e.g. no episode ended) as None."""
+    if isinstance(value, (bool, np.bool_)):
+        return float(value)
+    if isinstance(value, (int, float, np.floating, np.integer)):
+        return None if not np.isfinite(value) else float(value)
+    return value
+
+
+def _write_metrics(path: Path, rows: list[dict]) -> None:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        for row in rows:
+            f.write(json.dumps(row) + "\n")
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def train_gail(
+    config: GAILConfig,
+    expert: ExpertDataset,
+    run_dir: str | Path,
+    *,
+    seed: int,
+    init_policy: dict | None = None,
+    stop_after: int | None = None,
+    progress: bool = True,
+) -> tuple[GAILModels, list[dict]]:
+    """Train, or resume, the run in ``run_dir``.
+
+    Args:
+        expert: demonstrations of ``config.game`` in the run's observation/action types.
+        seed: the run's seed (networks and every iteration's random streams).
+        init_policy: a policy ``state_dict`` to start from (e.g. BC's, Section 4.2).
+        stop_after: stop (with a checkpoint) once this many iterations are done in total,
+            as an interruption would; calling again resumes.
+
+    A ``checkpoint.pt`` already in ``run_dir`` is resumed if it was written with the same
+    config, seed and expert data; otherwise a ``CheckpointError`` says what differs.
+    Returns the models and all iterations' metrics.
+    """
+    check_expert(config, expert)
+    run_dir = Path(run_dir)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    ckpt_path, metrics_path = run_dir / "checkpoint.pt", run_dir / "metrics.jsonl"
+    venv = make_env(config)
+    models = build_models(config, venv.single_observation_space.shape, seed=seed)
+    identity = {"seed": seed, "expert": config_to_dict(expert.meta)}
+    rows: list[dict] = []
+    start = 0
+    if ckpt_path.exists():
+        ckpt = load_checkpoint(ckpt_path, expect_kind="gail")
+        saved = {"config": ckpt.config, **{k: ckpt.state["identity"][k] for k in identity}}
+        want = {"config": config_to_dict(config), **identity}
+        if json.dumps(saved, sort_keys=True, default=str) != json.dumps(want, sort_keys=True, default=str):
+            diff = [k for k in want if json.dumps(saved[k], default=str) != json.dumps(want[k], default=str)]
+            raise CheckpointError(f"{ckpt_path} belongs to another run (its {diff} differ): use a new run_dir")
+        models.load(ckpt.state["models"])
+        rows = list(ckpt.state["metrics"])
+        start = int(ckpt.state["iteration"])
+    elif init_policy is not None:
+        models.policy.load_state_dict(init_policy)
+    _write_metrics(metrics_path, rows)
+
+    def checkpoint(done: int) -> None:
+        state = {"iteration": done, "models": models.state(), "metrics": rows, "identity": identity,
+                 "rng": capture_rng()}
+        save_checkpoint(ckpt_path, kind="gail", state=state, config=config)
+
+    end = config.iterations if stop_after is None else min(stop_after, config.iterations)
+    bar = trange(start, end, desc=f"GAIL game {config.game}", disable=not progress, initial=start,
+                 total=config.iterations)
+    try:
+        for i in bar:
+            row = gail_iteration(models, venv, expert, config, iteration=i, seed=seed)
+            rows.append(row)
+            with open(metrics_path, "a") as f:
+                f.write(json.dumps(row) + "\n")
+            bar.set_postfix({k: "-" if row[k] is None else f"{row[k]:.2f}"
+                             for k in ("success_rate", "mean_length", "disc_acc")})
+            if (i + 1) % config.checkpoint_every == 0 or i + 1 == end:
+                checkpoint(i + 1)
+    finally:
+        venv.close()
+    if start >= end:
+        checkpoint(start)
+    return models, rows
+
+
+def load_gail_policy(run_dir: str | Path) -> tuple[Policy, GAILConfig]:
+    """The trained policy of the run in ``run_dir`` and its config."""
+    from visgail.checkpoint import config_from_dict
+
+    ckpt = load_checkpoint(Path(run_dir) / "checkpoint.pt", expect_kind="gail")
+    config = config_from_dict(GAILConfig, ckpt.config)
+    venv = make_env(config, num_envs=1)
+    policy = build_policy(config, venv.single_observation_space.shape)
+    venv.close()
+    # a shared encoder's weights are saved under the policy's own keys too
+    policy.load_state_dict(ckpt.state["models"]["policy"])
+    return policy, config
