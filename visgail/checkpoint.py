@@ -21,7 +21,6 @@ from __future__ import annotations
 import dataclasses
 import os
 import random
-import tempfile
 import types
 import typing
 from collections import OrderedDict
@@ -31,6 +30,8 @@ from typing import Any
 
 import numpy as np
 import torch
+
+from visgail.atomic import atomic_write
 
 FORMAT = "visgail-checkpoint"
 VERSION = 1
@@ -200,17 +201,8 @@ def save_checkpoint(path: str | Path, *, kind: str, state: dict[str, Any], confi
         "state": _plain(state, "state"),
     }
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as f:
+        torch.save(payload, f)
     _fsync_dir(path.parent)
     return path
 

@@ -10,8 +10,6 @@ and the generating parameters; they are written atomically and checked when load
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -21,6 +19,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from visgail import paths
+from visgail.atomic import atomic_write
 from visgail.constants import MAX_STEPS
 from visgail.expert import DEFAULT_NOISE_STD, Expert, find_world
 
@@ -157,27 +156,18 @@ def generate_dataset(
 def save_dataset(dataset: ExpertDataset, path: str | Path) -> Path:
     """Write ``dataset`` to ``path`` (``.npz``) atomically: a crash leaves no partial file."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     header = json.dumps({"format": FORMAT, "version": VERSION, "meta": asdict(dataset.meta)})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez_compressed(
-                f,
-                header=np.array(header),
-                observations=dataset.observations,
-                actions=dataset.actions,
-                positions=dataset.positions,
-                episode_starts=dataset.episode_starts,
-                successes=dataset.successes,
-                missions=np.array(dataset.missions, dtype=np.str_),
-            )
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path) as f:
+        np.savez_compressed(
+            f,
+            header=np.array(header),
+            observations=dataset.observations,
+            actions=dataset.actions,
+            positions=dataset.positions,
+            episode_starts=dataset.episode_starts,
+            successes=dataset.successes,
+            missions=np.array(dataset.missions, dtype=np.str_),
+        )
     return path
 
 

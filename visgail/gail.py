@@ -22,8 +22,6 @@ config; written atomically every ``checkpoint_every`` iterations and at the end)
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -41,6 +39,7 @@ from visgail.adversarial import (
     discriminator_reward,
     train_discriminator,
 )
+from visgail.atomic import atomic_write
 from visgail.checkpoint import (
     CheckpointError,
     capture_rng,
@@ -249,13 +248,9 @@ def _json_number(value):
 
 
 def _write_metrics(path: Path, rows: list[dict]) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
+    with atomic_write(path, "w") as f:
         for row in rows:
             f.write(json.dumps(row) + "\n")
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
 
 
 def train_gail(

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -28,6 +27,7 @@ import gymnasium as gym
 import numpy as np
 
 import visgail
+from visgail.atomic import atomic_write
 from visgail.constants import ACTION_TYPES, MAX_STEPS, Obj
 from visgail.expert import DEFAULT_NOISE_STD, Expert, find_world
 
@@ -179,15 +179,7 @@ def save_json(obj: Any, path: str | os.PathLike) -> Path:
     """Write ``obj`` as indented, key-sorted JSON, through a temporary file in the same
     folder and ``os.replace``, so a reader never sees half a file. Returns the path."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     text = json.dumps(obj, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.chmod(tmp, 0o644)  # mkstemp makes files private; results are for everyone
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_write(path, "w") as f:
+        f.write(text)
     return path

@@ -13,7 +13,6 @@ at pixel ``(x + 0.5) * S / 10 - 0.5``.
 from __future__ import annotations
 
 import os
-import tempfile
 import textwrap
 from collections.abc import Sequence
 from pathlib import Path
@@ -26,6 +25,7 @@ from matplotlib.colors import ListedColormap
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
+from visgail.atomic import atomic_write
 from visgail.constants import ACTION_DELTAS, BACKGROUND, COLOURS, DRAW_ORDER, GRID_SIZE, OBJ_NAMES, Action, Obj
 
 _METADATA: dict[str, dict[str, None]] = {
@@ -46,17 +46,8 @@ def save_figure(fig: Figure, path: str | os.PathLike, *, dpi: int = 150) -> Path
     fmt = path.suffix.lower().lstrip(".")
     if fmt not in _METADATA:
         raise ValueError(f"unknown figure format {path.suffix!r} in {path}: choose one of {sorted(_METADATA)}")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}):  # scoped, not global
-            fig.savefig(tmp, format=fmt, dpi=dpi, metadata=_METADATA[fmt], bbox_inches="tight", pad_inches=0.05)
-        os.chmod(tmp, 0o644)  # mkstemp makes files private; figures are for everyone
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with matplotlib.rc_context({"svg.hashsalt": SVG_HASHSALT}), atomic_write(path) as f:  # scoped, not global
+        fig.savefig(f, format=fmt, dpi=dpi, metadata=_METADATA[fmt], bbox_inches="tight", pad_inches=0.05)
     return path
 
 

@@ -18,8 +18,8 @@ the environment. Sampling uses an explicit ``torch.Generator``, never the global
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import Any
 
 import gymnasium as gym

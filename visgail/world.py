@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from visgail.constants import ACTION_DELTAS, GRID_SIZE, MAX_STEPS, Obj
+from visgail.constants import ACTION_DELTAS, GRID_SIZE, MAX_STEPS
 from visgail.games import Cell, Game, Layout
 from visgail.render import draw_agents, render_static
 
