@@ -56,6 +56,9 @@ def test_resume_refuses_another_config_and_foreign_files(expert, tmp_path):
     train_gail(TINY, expert, tmp_path, seed=2, stop_after=2, progress=False)
     with pytest.raises(CheckpointError, match="another run"):
         train_gail(TINY, expert, tmp_path, seed=3, progress=False)
+    warm = {k: torch.zeros_like(v) for k, v in load_gail_policy(tmp_path)[0].state_dict().items()}
+    with pytest.raises(CheckpointError, match="init_policy"):
+        train_gail(TINY, expert, tmp_path, seed=2, init_policy=warm, progress=False)
     other = tmp_path / "other"
     other.mkdir()
     save_checkpoint(other / "checkpoint.pt", kind="bc", state={"x": torch.zeros(1)})

@@ -21,6 +21,7 @@ config; written atomically every ``checkpoint_every`` iterations and at the end)
 
 from __future__ import annotations
 
+import hashlib
 import json
 import time
 from dataclasses import dataclass, field
@@ -247,6 +248,18 @@ def _json_number(value):
     return value
 
 
+def _state_digest(state: dict | None) -> str | None:
+    """SHA-256 of a ``state_dict``'s names and values (None for None): a warm start
+    belongs to a run's identity, so a checkpoint never resumes under another one."""
+    if state is None:
+        return None
+    h = hashlib.sha256()
+    for name, tensor in state.items():
+        h.update(name.encode())
+        h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
+    return h.hexdigest()
+
+
 def _write_metrics(path: Path, rows: list[dict]) -> None:
     with atomic_write(path, "w") as f:
         for row in rows:
@@ -273,7 +286,8 @@ def train_gail(
             as an interruption would; calling again resumes.
 
     A ``checkpoint.pt`` already in ``run_dir`` is resumed if it was written with the same
-    config, seed and expert data; otherwise a ``CheckpointError`` says what differs.
+    config, seed, expert data and warm start; otherwise a ``CheckpointError`` says what
+    differs.
     Returns the models and all iterations' metrics.
     """
     check_expert(config, expert)
@@ -282,12 +296,12 @@ def train_gail(
     ckpt_path, metrics_path = run_dir / "checkpoint.pt", run_dir / "metrics.jsonl"
     venv = make_env(config)
     models = build_models(config, venv.single_observation_space.shape, seed=seed)
-    identity = {"seed": seed, "expert": config_to_dict(expert.meta)}
+    identity = {"seed": seed, "expert": config_to_dict(expert.meta), "init_policy": _state_digest(init_policy)}
     rows: list[dict] = []
     start = 0
     if ckpt_path.exists():
         ckpt = load_checkpoint(ckpt_path, expect_kind="gail")
-        saved = {"config": ckpt.config, **{k: ckpt.state["identity"][k] for k in identity}}
+        saved = {"config": ckpt.config, **{k: ckpt.state["identity"].get(k) for k in identity}}
         want = {"config": config_to_dict(config), **identity}
         if json.dumps(saved, sort_keys=True, default=str) != json.dumps(want, sort_keys=True, default=str):
             diff = [k for k in want if json.dumps(saved[k], default=str) != json.dumps(want[k], default=str)]
