@@ -8,11 +8,12 @@ STAMP := $(VENV)/.installed
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test figures lab bench clean
+.PHONY: venv test figures notebooks report lab bench clean
 
 # The notebooks, one per paper section, in dependency order. `make -j2 figures` runs
 # independent ones side by side; a notebook that needs another's output depends on it.
-NOTEBOOKS := 01_environment_rendering
+NOTEBOOKS := 01_environment_rendering 02_manyhot_baseline 03_image_model_training \
+	04_generalization_quiver 05_step_count_comparison
 NB_TARGETS := $(NOTEBOOKS:%=nb-%)
 
 venv: $(STAMP)
@@ -28,11 +29,21 @@ $(STAMP): requirements.txt
 test: $(STAMP)
 	$(PY) -m pytest
 
-figures: $(NB_TARGETS)
-	@echo "figures/ and results/ refreshed"
+# Two notebooks at a time (each runs torch on one thread), then the report.
+figures: $(STAMP)
+	@start=$$(date +%s); $(MAKE) --no-print-directory -j2 notebooks && $(MAKE) --no-print-directory report; \
+	echo "make figures: $$(( $$(date +%s) - start )) s wall"
+
+notebooks: $(NB_TARGETS)
+
+report: $(STAMP)
+	$(PY) tools/make_report.py
 
 nb-%: $(STAMP)
 	$(PY) tools/run_notebook.py $*
+
+# notebook 05 evaluates the models that notebook 04 trains
+nb-05_step_count_comparison: nb-04_generalization_quiver
 
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks

@@ -1,0 +1,171 @@
+"""tools/make_report.py: the report's tables and verdicts come from the results files
+(change a number, the verdict follows), missing files give "not yet run", unknown ones
+"not recognised", figures are linked relative to the report, and the committed
+paper/REPRODUCTION.md is what the script makes of the committed results/."""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import shutil
+
+from visgail import paths
+
+spec = importlib.util.spec_from_file_location("make_report", paths.ROOT / "tools" / "make_report.py")
+make_report = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(make_report)
+
+PAPER = {"expert": (5.39, 1.87), "random": (155.18, 90.90), "bc": (64.70, 117.68), "infogail": (172.00, 146.42)}
+
+
+def row(mean, std=10.0, success=1.0, n=1000):
+    return {"mean": mean, "std": std, "success_rate": success, "n": n}
+
+
+def results_05(**means):
+    """A notebook-05 results file: each agent at the paper's mean unless given."""
+    m = {k: v[0] for k, v in PAPER.items()} | means
+    return {
+        "notebook": "05_step_count_comparison",
+        "parameters": {"quick": False, "n_layouts": 1000, "n_fixed_layouts": 300},
+        **{k: row(m[k], std=PAPER[k][1]) for k in PAPER},
+        "fixed_goal": {k: row(m[k], std=PAPER[k][1], n=300) for k in PAPER},
+        "paper": {k: {"mean": a, "std": b} for k, (a, b) in PAPER.items()},
+        "settings": {"layout_seed": 1_000_000},
+    }
+
+
+def results_04(unvisited_cos=0.05, visited_cos=0.99, frac=0.97):
+    part = lambda c: {"mean_cos": c, "frac_toward": 0.5, "frac_within_45": 0.25, "n_cells": 10}  # noqa: E731
+    agree = {"visited": part(visited_cos), "unvisited": part(unvisited_cos)}
+    ev = {k: row(5.0, n=200) for k in ("expert", "random", "bc", "infogail")}
+    return {
+        "parameters": {"quick": False, "n_field_layouts": 20},
+        "expert_distribution": {"frac_within_15deg": frac, "median_gap_deg": 3.0},
+        "agreement": {"bc": agree, "infogail": agree, "random": {"visited": part(0.0), "unvisited": part(0.0)}},
+        "data": {"n_trajectories": 1000, "n_states": 2000, "visited_cells": 28},
+        "infogail": {"iterations": 150},
+        "evaluation": {"spawn_within_3": ev, "spawn_anywhere": ev},
+        "settings": {"differs_from_reference": {"critic_batch": {"ours": 64, "reference": 500}}},
+    }
+
+
+def report(tmp_path, files: dict[str, dict]) -> str:
+    results = tmp_path / "results"
+    results.mkdir(exist_ok=True)
+    for name, data in files.items():
+        (results / f"{name}.json").write_text(json.dumps(data))
+    return make_report.build_report(results, tmp_path / "figures", tmp_path / "paper" / "REPRODUCTION.md")
+
+
+def line(text: str, start: str) -> str:
+    """The first line starting with ``| start`` in the sections (after the summary)."""
+    body = text.split("\n## 3.1", 1)[1]
+    return next(x for x in body.splitlines() if x.startswith(f"| {start}"))
+
+
+def test_without_results_every_section_is_not_yet_run(tmp_path):
+    text = report(tmp_path, {})
+    summary = text.split("## 3.1")[0]
+    assert summary.count("| not yet run |") == 5
+    assert "| 4.1 | Many-hot input (Figs. 3-4) | not yet run |" in summary
+    assert "run `python tools/run_notebook.py 02_manyhot_baseline`" in text
+
+
+def test_step_table_verdicts_follow_the_numbers(tmp_path):
+    text = report(tmp_path, {"05_step_count_comparison": results_05()})
+    assert "reproduced (mean within 25%: +0%)" in line(text, "expert, random layouts")
+    assert "| InfoGAIL needs more steps than random (random layouts) | 172.00 > 155.18 | 172.00 vs 155.18 | " \
+           "reproduced |" in text
+    assert line(text, "expert < BC < random (random layouts)").endswith("| reproduced |")
+    assert "not yet run" in text.split("## 4.2")[0]  # the other notebooks
+
+    text = report(tmp_path, {"05_step_count_comparison": results_05(bc=200.0, infogail=100.0)})
+    bc = line(text, "BC, random layouts")
+    assert "200.00 \u00b1 117.68" in bc and "differs: our mean is 209% higher" in bc
+    assert "differs: our mean is 42% lower" in line(text, "InfoGAIL, random layouts")
+    assert line(text, "InfoGAIL needs more steps than random (random layouts)").endswith("| differs |")
+    assert line(text, "expert < BC < random (random layouts)").endswith("differs: BC needs more steps than random |")
+
+
+def test_fixed_goal_rows_say_which_layouts_are_closer(tmp_path):
+    res = results_05()
+    res["fixed_goal"]["bc"]["mean"] = 70.0
+    res["bc"]["mean"] = 250.0
+    text = report(tmp_path, {"05_step_count_comparison": res})
+    assert "closer to the paper on fixed-goal layouts" in line(text, "BC, Goal0 at (5, 5)")
+    assert "its mean with Goal0 at (5, 5) is 70.00" in line(text, "BC, random layouts")
+
+
+def test_generalisation_verdicts_use_the_cosine_thresholds(tmp_path):
+    text = report(tmp_path, {"04_generalization_quiver": results_04()})
+    assert line(text, "Fig. 7").endswith("reproduced: no generalisation; learned the expert's cells |")
+    assert line(text, "Fig. 5").endswith("| reproduced |")
+    text = report(tmp_path, {"04_generalization_quiver": results_04(unvisited_cos=0.8, visited_cos=0.3, frac=0.5)})
+    assert line(text, "Fig. 6").endswith("differs: it generalises; did not fully learn the expert's cells |")
+    assert "differs: below 90%" in line(text, "Fig. 5")
+    assert "critic_batch 64 (was 500)" in text
+
+
+def test_quick_results_are_flagged_and_unknown_layouts_not_recognised(tmp_path):
+    quick = results_05()
+    quick["parameters"]["quick"] = True
+    broken = results_05()
+    del broken["fixed_goal"]
+    text = report(tmp_path, {"05_step_count_comparison": quick, "04_generalization_quiver": {"parameters": {}}})
+    assert "quick-mode run" in text and "**Results file not recognised**" in text
+    assert "| 4.2 | Generalisation (Figs. 5-7) | not recognised |" in text
+    text = report(tmp_path, {"05_step_count_comparison": broken})
+    assert "| 4.2 | Steps to the goal (the table) | not recognised |" in text
+
+
+def test_notebook_01_row_and_relative_figure_links(tmp_path):
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "01_game_gallery.png").write_bytes(b"png")
+    res = json.loads((paths.RESULTS / "01_environment_rendering.json").read_text())
+    text = report(tmp_path, {"01_environment_rendering": res})
+    g1 = next(o for o in res["game1_continuous_steps"]["ours"] if o["noise_std"] > 0)
+    assert f"{g1['mean']:.2f} \u00b1 {g1['std']:.2f}" in line(text, "Expert steps, Game 1")
+    assert "](../figures/01_game_gallery.png)" in text
+    assert "`01_expert_rollout.png` not yet generated" in text
+
+
+def test_committed_report_is_generated_from_committed_results():
+    committed = paths.PAPER / "REPRODUCTION.md"
+    assert committed.is_file(), "run `python tools/make_report.py` (make figures does)"
+    fresh = make_report.build_report(paths.RESULTS, paths.FIGURES, committed)
+    assert committed.read_text() == fresh, "paper/REPRODUCTION.md is stale: run `python tools/make_report.py`"
+
+
+def test_main_writes_the_report(tmp_path, capsys):
+    shutil.copytree(paths.RESULTS, tmp_path / "results")
+    out = tmp_path / "sub" / "R.md"
+    assert make_report.main(["--results", str(tmp_path / "results"), "--figures", str(paths.FIGURES),
+                             "--out", str(out)]) == 0
+    assert out.read_text().startswith("# Reproduction report") and "wrote" in capsys.readouterr().out
+    assert [p.name for p in out.parent.iterdir()] == ["R.md"]
+
+
+def test_manyhot_and_image_sections_read_notebooks_02_and_03(tmp_path):
+    enc = {k: {"final_disc_acc": acc, "tsne": {"agreement_map": 0.97}} for k, acc in (("1_layer", 0.95),
+                                                                                       ("2_layer", 0.62))}
+    res02 = {
+        "parameters": {"quick": False},
+        "evaluation": {"gail_1_layer": row(250.0, success=0.2), "gail_2_layer": row(20.0, success=0.95)},
+        "encoders": enc,
+        "cartpole": {"early_disc_acc": 0.9, "final_disc_acc": 0.55},
+    }
+    res03 = {
+        "parameters": {"quick": False},
+        "settings": {"gail_config": {"obs_type": "image", "shared_encoder": True, "discriminator": "wgan"}},
+        "training": {"final_disc_acc": 0.8},
+        "evaluation": {"n_layouts": 200, "gail": row(180.0)},
+        "paper": {"steps": {"infogail": {"mean": 172.0, "std": 146.42}}},
+    }
+    text = report(tmp_path, {"02_manyhot_baseline": res02, "03_image_model_training": res03})
+    assert line(text, "Section 4.1: 1-layer").endswith("| reproduced |")
+    assert "differs: success at least 90%" in line(text, "Section 4.1: 2-layer")
+    assert "differs: below 0.9" in line(text, "Fig. 3a") and line(text, "Fig. 3b").endswith("| reproduced |")
+    assert line(text, "Fig. 4").endswith("| reproduced |")
+    assert line(text, "Fig. 2").endswith("| implemented as described |")
+    assert "reproduced (mean within 25%: +5%)" in line(text, "Steps, image GAIL")
