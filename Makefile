@@ -57,6 +57,7 @@ $(MINIGRID_PY): benchmarks/requirements-minigrid.txt
 
 bench: $(STAMP) $(MINIGRID_PY)
 	$(PY) benchmarks/bench_env.py
+	$(PY) benchmarks/bench_train.py
 
 clean:
 	rm -rf build

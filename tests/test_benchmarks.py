@@ -17,3 +17,14 @@ def test_bench_env_writes_its_json(tmp_path):
     data = json.loads(out.read_text())
     assert set(data["frames_per_s"]) == {"1", "8"}
     assert all(v > 0 for v in data["frames_per_s"].values())
+
+
+def test_bench_train_writes_its_json(tmp_path):
+    out = tmp_path / "train.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_train.py"), "--threads", "1", "--num-envs", "2",
+           "--n-steps", "4", "--expert-trajectories", "5", "--repeats", "1", "--no-iteration-0", "--out", str(out)]
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    data = json.loads(out.read_text())
+    assert data["iteration_s"] > 0 and data["floor_s"] > 0
+    assert abs(data["ratio"] - data["iteration_s"] / data["floor_s"]) < 1e-6
+    assert data["repeats"][0]["flop_pass_matches_timed_pass"] is True

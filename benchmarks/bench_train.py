@@ -1,0 +1,342 @@
+"""Cost of one GAIL iteration on Game 1 images, against this machine's float32 matmul rate.
+
+Run ``python benchmarks/bench_train.py`` (``--help`` for options). It builds the paper's
+model at ``GAILConfig()``'s defaults (10 layouts x 32 steps = 320 frames an iteration,
+WGAN critic with a shared CNN, TRPO with Fisher products on a 10% subsample) and 100
+expert trajectories of Game 1, then times ``visgail.gail.gail_iteration``:
+
+- iteration 0 once (the critic's warm-up: 120 steps);
+- ``--repeats`` post-warm-up iterations (``iteration = 6, 7, ...``: 10 critic steps
+  each). Iterations 1-5 are skipped unless ``--full-warmup``: an iteration's cost
+  depends on its index only through the critic-step count, and on the weights only
+  through the line search's tries, the CG's early exit and how many episodes ended.
+
+Each timed iteration is split into the phases ``gail_iteration`` times (``rollout_s``,
+``critic_s``, ``reward_s``, ``policy_s``), the policy phase further into ``values``
+(the baseline's forward for GAE), ``trpo`` (``trpo_step``) and ``value_fit``
+(``value_step``), by wrapping those functions in ``visgail.gail`` / ``visgail.trpo_loop``
+for the duration of the run; the wrappers record wall time, this process's CPU time and,
+in a second pass, FLOPs.
+
+FLOPs are counted, not estimated: after the timed run the models (weights, optimizer
+moments) are restored from a snapshot and the same iteration runs again under
+``torch.utils.flop_counter.FlopCounterMode``; every random stream of an iteration is
+seeded by ``(seed, iteration)``, so the counted pass performs the same computation
+(the script checks that its metrics equal the timed pass's). The counter sees every
+matmul and convolution, forward and backward (double-backward in the Fisher products
+included); elementwise ops, optimizer updates and the env are not counted (they are
+memory-bound, and the floor is a compute floor). ``analytic`` in the output gives the
+per-frame forward FLOPs of each network from its layer shapes, as a cross-check.
+
+The floor is ``FLOPs / rate``, ``rate`` the median of timed 2048x2048 float32 matmuls run
+with the same thread count just before each timed iteration (so a busy machine slows
+both alike; ``matmul_gflop_s_after`` is one more measurement after the last).
+``ratio = iteration_s / floor_s``; the target (issue 3) is 2. On a shared machine also
+read ``cpu_s`` (user + system time of this process, all threads), ``ratio_cpu`` (the same
+comparison in CPU seconds: ``cpu_s`` against FLOPs over the matmul's FLOP per CPU second)
+and the 1-minute load averages recorded beside each measurement.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import copy
+import json
+import os
+import platform
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+from torch.utils.flop_counter import FlopCounterMode
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE.parent))
+
+import visgail.gail as gail_mod  # noqa: E402
+import visgail.trpo_loop as loop_mod  # noqa: E402
+from visgail.datasets import generate_dataset  # noqa: E402
+from visgail.gail import GAILConfig, build_models, gail_iteration, make_env  # noqa: E402
+
+DEFAULT_OUT = HERE / "results" / "train.json"
+TARGET_RATIO = 2.0
+"""Issue 3: an iteration within 2x of its compute floor."""
+PHASES: dict[str, tuple[object, str]] = {
+    "rollout": (gail_mod, "collect_rollout"),
+    "critic": (gail_mod, "train_discriminator"),
+    "reward": (gail_mod, "discriminator_reward"),
+    "values": (loop_mod, "batch_values"),
+    "trpo": (loop_mod, "trpo_step"),
+    "value_fit": (loop_mod, "value_step"),
+}
+"""Phase name -> (module, function name) wrapped to measure it; ``values + trpo +
+value_fit`` make up ``gail_iteration``'s ``policy_s``."""
+
+
+def matmul_rate(seconds: float = 0.5, n: int = 2048) -> tuple[float, float]:
+    """Float32 ``n x n`` matmul rates over calls filling ``seconds``: ``(FLOP per wall
+    second, median over calls; FLOP per CPU second, all threads' CPU time summed)``."""
+    a, b = torch.randn(n, n), torch.randn(n, n)
+    a @ b
+    times: list[float] = []
+    cpu0, end = time.process_time(), time.perf_counter() + seconds
+    while time.perf_counter() < end or len(times) < 3:
+        t = time.perf_counter()
+        a @ b
+        times.append(time.perf_counter() - t)
+    return 2 * n**3 / statistics.median(times), 2 * n**3 * len(times) / (time.process_time() - cpu0)
+
+
+def net_flops_per_frame(module: nn.Module, obs: torch.Tensor, *args: torch.Tensor) -> float:
+    """Forward FLOPs per frame of ``module`` from its conv/linear layer shapes (2 per MAC)."""
+    total = 0
+
+    def hook(layer: nn.Module, _inp, out: torch.Tensor) -> None:
+        nonlocal total
+        if isinstance(layer, nn.Conv2d):
+            k = layer.in_channels // layer.groups * int(np.prod(layer.kernel_size))
+            total += 2 * k * out[0].numel()
+        elif isinstance(layer, nn.Linear):
+            total += 2 * layer.in_features * layer.out_features
+
+    handles = [m.register_forward_hook(hook) for m in module.modules() if isinstance(m, (nn.Conv2d, nn.Linear))]
+    with torch.no_grad():
+        module(obs[:1], *(a[:1] for a in args))
+    for h in handles:
+        h.remove()
+    return float(total)
+
+
+class PhaseMeter:
+    """Wraps the functions of ``PHASES`` while active; sums wall time, CPU time and (with
+    ``count_flops``) FLOPs per phase."""
+
+    def __init__(self, count_flops: bool) -> None:
+        self.count_flops = count_flops
+        self.totals = {p: {"wall_s": 0.0, "cpu_s": 0.0, "flops": 0.0} for p in PHASES}
+
+    def _wrap(self, phase: str, fn):
+        def wrapped(*args, **kwargs):
+            counter = FlopCounterMode(display=False) if self.count_flops else contextlib.nullcontext()
+            w, c = time.perf_counter(), time.process_time()
+            with counter:
+                out = fn(*args, **kwargs)
+            tot = self.totals[phase]
+            tot["wall_s"] += time.perf_counter() - w
+            tot["cpu_s"] += time.process_time() - c
+            if self.count_flops:
+                tot["flops"] += counter.get_total_flops()
+            return out
+
+        return wrapped
+
+    @contextlib.contextmanager
+    def active(self):
+        saved = {p: getattr(mod, name) for p, (mod, name) in PHASES.items()}
+        try:
+            for p, (mod, name) in PHASES.items():
+                setattr(mod, name, self._wrap(p, saved[p]))
+            yield self
+        finally:
+            for p, (mod, name) in PHASES.items():
+                setattr(mod, name, saved[p])
+
+
+def run_iteration(models, venv, expert, config: GAILConfig, iteration: int, seed: int, count_flops: bool):
+    """One ``gail_iteration`` under a ``PhaseMeter``; returns ``(row, meter, usage)`` with
+    ``usage`` the wall, CPU and system time and the minor page faults it took."""
+    meter = PhaseMeter(count_flops)
+    with meter.active():
+        r0, w, c = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter(), time.process_time()
+        row = gail_iteration(models, venv, expert, config, iteration=iteration, seed=seed)
+        wall, cpu, r1 = time.perf_counter() - w, time.process_time() - c, resource.getrusage(resource.RUSAGE_SELF)
+    usage = {"wall_s": wall, "cpu_s": cpu, "system_s": r1.ru_stime - r0.ru_stime,
+             "minor_page_faults": r1.ru_minflt - r0.ru_minflt}
+    return row, meter, usage
+
+
+def warm_up(models, venv, expert, config: GAILConfig, seed: int) -> None:
+    """One untimed iteration, then the models as they were: the first call of each op at
+    each shape pays one-time costs (oneDNN primitive creation, first-touch allocation)."""
+    snapshot = copy.deepcopy(models.state())
+    gail_iteration(models, venv, expert, config, iteration=6, seed=seed)
+    models.load(snapshot)
+
+
+def measure(models, venv, expert, config: GAILConfig, iteration: int, seed: int, threads: int) -> dict:
+    """Time iteration ``iteration`` (with the matmul rate just before), then replay it from
+    a snapshot of ``models`` under the FLOP counter. Returns one result row."""
+    load_before = os.getloadavg()[0]
+    rate, cpu_rate = matmul_rate()
+    snapshot = copy.deepcopy(models.state())
+    row, meter, usage = run_iteration(models, venv, expert, config, iteration, seed, count_flops=False)
+    wall, cpu = usage["wall_s"], usage["cpu_s"]
+    load_after = os.getloadavg()[0]
+    after = copy.deepcopy(models.state())
+    models.load(snapshot)
+    counted_row, counted, _ = run_iteration(models, venv, expert, config, iteration, seed, count_flops=True)
+    models.load(after)
+    same = {k: v for k, v in row.items() if not k.endswith("_s")} == {
+        k: v for k, v in counted_row.items() if not k.endswith("_s")
+    }
+    flops = sum(t["flops"] for t in counted.totals.values())
+    phases = {
+        p: {"wall_s": t["wall_s"], "cpu_s": t["cpu_s"], "gflop": c["flops"] / 1e9, "floor_s": c["flops"] / rate}
+        for (p, t), c in zip(meter.totals.items(), counted.totals.values())
+    }
+    for p in phases.values():
+        p["ratio"] = p["wall_s"] / p["floor_s"] if p["floor_s"] > 0 else None
+        p["ratio_cpu"] = p["cpu_s"] / (p["gflop"] * 1e9 / cpu_rate) if p["gflop"] > 0 else None
+    frames = config.num_envs * config.n_steps
+    return {
+        "iteration": iteration,
+        "critic_steps": row["disc_steps"],
+        "iteration_s": wall,
+        "cpu_s": cpu,
+        "cpu_utilisation": cpu / (wall * threads),
+        "matmul_gflop_per_cpu_s": cpu_rate / 1e9,
+        "floor_cpu_s": flops / cpu_rate,
+        "ratio_cpu": cpu / (flops / cpu_rate),
+        "system_s": usage["system_s"],
+        "minor_page_faults": usage["minor_page_faults"],
+        "gflop": flops / 1e9,
+        "matmul_gflop_s": rate / 1e9,
+        "floor_s": flops / rate,
+        "ratio": wall / (flops / rate),
+        "frames_per_s": frames / wall,
+        "gail_phases_s": {k: row[k] for k in ("rollout_s", "critic_s", "reward_s", "policy_s")},
+        "phases": phases,
+        "line_search_fraction": row.get("step_fraction"),
+        "episodes_ended": row["episodes"],
+        "flop_pass_matches_timed_pass": same,
+        "load_1min": [load_before, load_after],
+    }
+
+
+def analytic(models, expert) -> dict[str, float]:
+    """Per-frame forward MFLOP of each network, from layer shapes."""
+    obs = torch.from_numpy(expert.observations[:1])
+    act = torch.from_numpy(expert.actions[:1].astype(np.float32))
+    return {
+        "encoder_mflop": net_flops_per_frame(models.policy.encoder, obs) / 1e6,
+        "policy_mflop": net_flops_per_frame(models.policy, obs) / 1e6,
+        "discriminator_mflop": net_flops_per_frame(models.disc, obs, act) / 1e6,
+        "value_mflop": net_flops_per_frame(models.value, obs) / 1e6,
+    }
+
+
+def summary(rows: list[dict]) -> dict:
+    """Medians over the post-warm-up repeats (by iteration wall time)."""
+    med = sorted(rows, key=lambda r: r["iteration_s"])[len(rows) // 2]
+    return {
+        "iteration_s": statistics.median(r["iteration_s"] for r in rows),
+        "iteration_s_min": min(r["iteration_s"] for r in rows),
+        "floor_s": statistics.median(r["floor_s"] for r in rows),
+        "ratio": statistics.median(r["ratio"] for r in rows),
+        "cpu_s": statistics.median(r["cpu_s"] for r in rows),
+        "ratio_cpu": statistics.median(r["ratio_cpu"] for r in rows),
+        "frames_per_s": statistics.median(r["frames_per_s"] for r in rows),
+        "gflop": statistics.median(r["gflop"] for r in rows),
+        "matmul_gflop_s": statistics.median(r["matmul_gflop_s"] for r in rows),
+        "split": med["phases"],
+    }
+
+
+def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--threads", type=int, nargs="+", default=[torch.get_num_threads()],
+                   help="torch thread counts, each measured in turn; the first gives the top-level keys "
+                        "(default: torch's own, the number of cores)")
+    p.add_argument("--repeats", type=int, default=3, help="post-warm-up iterations timed")
+    p.add_argument("--full-warmup", action="store_true", help="also run (and record) iterations 1-5")
+    p.add_argument("--no-iteration-0", action="store_true", help="skip timing iteration 0 (120 critic steps)")
+    p.add_argument("--expert-trajectories", type=int, default=100, help="Game 1 expert trajectories (paper: 100)")
+    p.add_argument("--num-envs", type=int, default=GAILConfig.num_envs, help="layouts per iteration")
+    p.add_argument("--n-steps", type=int, default=GAILConfig.n_steps, help="steps per layout per iteration")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
+    return p.parse_args(argv)
+
+
+def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
+    """All measurements at one thread count, on fresh models built from ``args.seed``."""
+    torch.set_num_threads(threads)
+    config = GAILConfig(num_envs=args.num_envs, n_steps=args.n_steps)
+    venv = make_env(config)
+    models = build_models(config, venv.single_observation_space.shape, seed=args.seed)
+    warmup_rows, rows = [], []
+    try:
+        warm_up(models, venv, expert, config, args.seed)
+        first = [] if args.no_iteration_0 else [0]
+        for i in first + (list(range(1, 6)) if args.full_warmup else []):
+            warmup_rows.append(measure(models, venv, expert, config, i, args.seed, threads))
+            print(f"[{threads} thread(s)] " + _line(warmup_rows[-1]), flush=True)
+        for i in range(6, 6 + args.repeats):
+            rows.append(measure(models, venv, expert, config, i, args.seed, threads))
+            print(f"[{threads} thread(s)] " + _line(rows[-1]), flush=True)
+        final_rate = matmul_rate()[0] / 1e9
+    finally:
+        venv.close()
+    return summary(rows) | {
+        "torch_threads": threads,
+        "target_met": statistics.median(r["ratio"] for r in rows) <= TARGET_RATIO,
+        "iteration_0": next((r for r in warmup_rows if r["iteration"] == 0), None),
+        "warmup": [r for r in warmup_rows if r["iteration"] != 0],
+        "repeats": rows,
+        "matmul_gflop_s_after": final_rate,
+        "analytic": analytic(models, expert),
+        "frames_per_iteration": config.num_envs * config.n_steps,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    expert = generate_dataset(1, args.expert_trajectories, obs_type="image", action_type="continuous", seed=args.seed)
+    by_threads = {str(t): bench_threads(t, expert, args) for t in args.threads}
+    main_result = by_threads[str(args.threads[0])]
+    result = main_result | {
+        "target_ratio": TARGET_RATIO,
+        "expert_frames": int(len(expert.observations)),
+        "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
+        "machine": {
+            "cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "torch": torch.__version__,
+            "python": platform.python_version(), "load_1min_end": os.getloadavg()[0],
+            "ld_preload": os.environ.get("LD_PRELOAD"),
+        },
+        "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",
+    }
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    args.out.write_text(json.dumps(result, indent=2) + "\n")
+    for k, r in by_threads.items():
+        print(f"{k} thread(s), post-warm-up iteration: {r['iteration_s']:.2f} s (floor {r['floor_s']:.2f} s at "
+              f"{r['matmul_gflop_s']:.0f} GFLOP/s, {r['gflop']:.0f} GFLOP), ratio {r['ratio']:.1f} "
+              f"(CPU time: {r['ratio_cpu']:.1f}): "
+              f"target {TARGET_RATIO:g}x {'met' if r['target_met'] else 'NOT met'}")
+    print(f"wrote {args.out}")
+    return 1 if args.check and not result["target_met"] else 0
+
+
+def _line(r: dict) -> str:
+    split = ", ".join(f"{p} {v['wall_s']:.2f}s/{v['ratio'] or 0:.1f}x" for p, v in r["phases"].items())
+    return (f"iteration {r['iteration']} ({r['critic_steps']:.0f} critic steps): {r['iteration_s']:.2f} s wall, "
+            f"{r['cpu_s']:.2f} s CPU, {r['gflop']:.0f} GFLOP, floor {r['floor_s']:.2f} s at "
+            f"{r['matmul_gflop_s']:.0f} GFLOP/s, ratio {r['ratio']:.1f} (CPU time: {r['ratio_cpu']:.1f}), load {r['load_1min'][0]:.1f}; {split}")
+
+
+def _cpu_model() -> str:
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    return platform.processor()
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
