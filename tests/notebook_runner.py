@@ -53,3 +53,29 @@ def stream_text(nb: nbformat.NotebookNode) -> str:
         for out in cell.get("outputs", [])
         if out.get("output_type") == "stream"
     )
+
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def committed_outputs(figures: tuple[str, ...] | list[str], result: str) -> dict:
+    """``{path: (mtime_ns, size) or None}`` of a notebook's committed figures and results
+    JSON, to check before and after a quick run that they were left alone."""
+    files = [paths.FIGURES / f for f in figures] + [paths.RESULTS / result]
+    return {p: (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in files}
+
+
+def assert_valid_png(path: Path, *, min_width: int, min_height: int, min_bytes: int = 10_000) -> None:
+    """``path`` is a complete, decodable PNG of at least this size, and not blank."""
+    import numpy as np
+    from PIL import Image
+
+    data = Path(path).read_bytes()
+    assert data[:8] == PNG_SIGNATURE and len(data) > min_bytes, f"{path} is not a PNG of > {min_bytes} bytes"
+    with Image.open(path) as im:
+        im.verify()
+    with Image.open(path) as im:
+        width, height = im.size
+        pixels = np.asarray(im.convert("RGB"))
+    assert width >= min_width and height >= min_height, f"{path} is only {width}x{height}"
+    assert len(np.unique(pixels[::4, ::4].reshape(-1, 3), axis=0)) > 8, f"{path} is blank"

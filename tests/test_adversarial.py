@@ -7,14 +7,7 @@ import torch
 from visgail import adversarial as adv
 from visgail.nets import Discriminator, FlatEncoder, ImageEncoder
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny nets: one thread is ~10x faster than two on a shared 2-core machine."""
-    n = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(n)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _toy(n=2000, seed=0):

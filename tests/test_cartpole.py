@@ -6,7 +6,6 @@ import time
 
 import numpy as np
 import pytest
-import torch
 
 from visgail.cartpole import (
     MAX_RETURN,
@@ -19,14 +18,7 @@ from visgail.cartpole import (
 )
 from visgail.evaluate import torch_policy
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    # Tiny networks: one thread is faster than two threads fighting over a shared machine.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 @pytest.fixture(scope="module")

@@ -38,12 +38,7 @@ from visgail.plots_training import (
 MANYHOT = GAILConfig(obs_type="manyhot", action_type="discrete", manyhot_layers=2)
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def blobs(n: int, dim: int, gap: float, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:

@@ -14,11 +14,10 @@ import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from notebook_runner import run_notebook, stream_text
-from PIL import Image
+from notebook_runner import assert_valid_png, run_notebook, stream_text
+from notebook_runner import committed_outputs as shared_committed_outputs
 
 import visgail
-from visgail import paths
 from visgail.gallery import PAPER_GAME1_EXPERT_STEPS, episode_steps, evaluate_expert, sample_game, save_json
 from visgail.plotting import (
     format_action,
@@ -34,13 +33,11 @@ from visgail.plotting import (
 NAME = "01_environment_rendering"
 FIGURES = ("01_game_gallery.png", "01_manyhot_channels.png", "01_expert_rollout.png")
 RESULT = f"{NAME}.json"
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 # -- the notebook, quick mode ---------------------------------------------------------
 def committed_outputs():
-    files = [paths.FIGURES / f for f in FIGURES] + [paths.RESULTS / RESULT]
-    return {p: (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in files}
+    return shared_committed_outputs(FIGURES, RESULT)
 
 
 @pytest.fixture(scope="module")
@@ -62,15 +59,7 @@ def test_quick_run_leaves_committed_outputs_alone(quick_run):
 def test_figures_are_valid_pngs(quick_run, name):
     _, out, _ = quick_run
     path = out / "figures" / name
-    data = path.read_bytes()
-    assert data[:8] == PNG_SIGNATURE and len(data) > 10_000
-    with Image.open(path) as im:
-        im.verify()
-    with Image.open(path) as im:
-        width, height = im.size
-        pixels = np.asarray(im.convert("RGB"))
-    assert width >= 800 and height >= 300
-    assert len(np.unique(pixels[::4, ::4].reshape(-1, 3), axis=0)) > 8, "the figure is blank"
+    assert_valid_png(path, min_width=800, min_height=300)
 
 
 @pytest.mark.notebook

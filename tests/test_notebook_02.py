@@ -7,17 +7,13 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
-from notebook_runner import run_notebook, stream_text
-from PIL import Image
-
-from visgail import paths
+from notebook_runner import assert_valid_png, run_notebook, stream_text
+from notebook_runner import committed_outputs as shared_committed_outputs
 
 NAME = "02_manyhot_baseline"
 FIGURES = ("02_fig3_discriminator.png", "02_episodes.png", "02_fig4_tsne.png", "02_evaluation.png")
 RESULT = f"{NAME}.json"
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 KEYS = {"notebook", "parameters", "settings", "expert_data", "encoders", "cartpole", "evaluation", "paper"}
 ENCODER_KEYS = {
     "manyhot_layers", "run_dir", "iterations", "final_window", "final_disc_acc", "final_disc_acc_expert",
@@ -28,8 +24,7 @@ EVAL_KEYS = {"mean", "std", "success_rate", "n"}
 
 
 def committed_outputs():
-    files = [paths.FIGURES / f for f in FIGURES] + [paths.RESULTS / RESULT]
-    return {p: (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in files}
+    return shared_committed_outputs(FIGURES, RESULT)
 
 
 @pytest.fixture(scope="module")
@@ -50,15 +45,7 @@ def test_quick_run_leaves_committed_outputs_alone(quick_run):
 @pytest.mark.parametrize("name", FIGURES)
 def test_figures_are_valid_pngs(quick_run, name):
     path = quick_run[1] / "figures" / name
-    data = path.read_bytes()
-    assert data[:8] == PNG_SIGNATURE and len(data) > 10_000
-    with Image.open(path) as im:
-        im.verify()
-    with Image.open(path) as im:
-        width, height = im.size
-        pixels = np.asarray(im.convert("RGB"))
-    assert width >= 800 and height >= 400
-    assert len(np.unique(pixels[::4, ::4].reshape(-1, 3), axis=0)) > 8, "the figure is blank"
+    assert_valid_png(path, min_width=800, min_height=400)
 
 
 @pytest.mark.notebook

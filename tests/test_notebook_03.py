@@ -8,19 +8,16 @@ from __future__ import annotations
 
 import json
 
-import numpy as np
 import pytest
 import torch
-from notebook_runner import run_notebook, stream_text
-from PIL import Image
+from notebook_runner import assert_valid_png, run_notebook, stream_text
+from notebook_runner import committed_outputs as shared_committed_outputs
 
-from visgail import paths
 from visgail.gail import load_gail_policy
 
 NAME = "03_image_model_training"
 FIGURES = ("03_training_curves.png", "03_tsne.png", "03_evaluation.png")
 RESULT = f"{NAME}.json"
-PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 KEYS = {"notebook", "parameters", "settings", "run", "expert_data", "training", "tsne", "evaluation", "paper"}
 TRAINING_KEYS = {
     "final_window", "first_disc_acc", "final_disc_acc", "final_disc_acc_expert", "final_disc_acc_policy",
@@ -29,8 +26,7 @@ TRAINING_KEYS = {
 
 
 def committed_outputs():
-    files = [paths.FIGURES / f for f in FIGURES] + [paths.RESULTS / RESULT]
-    return {p: (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in files}
+    return shared_committed_outputs(FIGURES, RESULT)
 
 
 @pytest.fixture(scope="module")
@@ -51,15 +47,7 @@ def test_quick_run_leaves_committed_outputs_alone(quick_run):
 @pytest.mark.parametrize("name", FIGURES)
 def test_figures_are_valid_pngs(quick_run, name):
     path = quick_run[1] / "figures" / name
-    data = path.read_bytes()
-    assert data[:8] == PNG_SIGNATURE and len(data) > 10_000
-    with Image.open(path) as im:
-        im.verify()
-    with Image.open(path) as im:
-        width, height = im.size
-        pixels = np.asarray(im.convert("RGB"))
-    assert width >= 600 and height >= 400
-    assert len(np.unique(pixels[::4, ::4].reshape(-1, 3), axis=0)) > 8, "the figure is blank"
+    assert_valid_png(path, min_width=600, min_height=400)
 
 
 @pytest.mark.notebook

@@ -11,12 +11,7 @@ from visgail.trpo_loop import make_sync_vec
 MAX_STEPS = 12
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def _maze(num_envs: int = 4):

@@ -21,14 +21,7 @@ from visgail.trpo import (
 )
 from visgail.trpo_loop import train_trpo
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    # Tiny networks: one thread is faster than two threads fighting over a shared machine.
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def test_conjugate_gradient_solves_spd_system():

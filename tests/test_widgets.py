@@ -8,9 +8,9 @@ import io
 
 import gymnasium as gym
 import ipywidgets as widgets
-from ipywidgets.widgets.widget_link import Link
 import numpy as np
 import pytest
+from ipywidgets.widgets.widget_link import Link
 from PIL import Image
 
 import visgail
