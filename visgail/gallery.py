@@ -29,7 +29,7 @@ import numpy as np
 import visgail
 from visgail.atomic import atomic_write
 from visgail.constants import ACTION_TYPES, MAX_STEPS, Obj
-from visgail.expert import DEFAULT_NOISE_STD, Expert, find_world
+from visgail.expert import DEFAULT_NOISE_STD, find_world
 
 PAPER_GAME1_EXPERT_STEPS: tuple[float, float] = (5.39, 1.87)
 """Mean and std of the expert's steps to the goal on random Game 1 layouts (Section 4.2)."""
@@ -106,32 +106,19 @@ def episode_steps(
     Returns ``(steps, success, optimal)``: ``(n_layouts,)`` int64 steps taken, bool
     success, and int64 fewest discrete moves of each layout.
     """
+    from visgail.evaluate import evaluate, expert_policy
+
     if action_type not in ACTION_TYPES:
         raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
-    if isinstance(n_layouts, bool) or not isinstance(n_layouts, (int, np.integer)) or n_layouts < 1:
-        raise ValueError(f"n_layouts must be a positive integer, got {n_layouts!r}")
-    env = gym.make_vec(
-        visgail.GAMES[game],
-        num_envs=int(n_layouts),
-        vectorization_mode="vector_entry_point",
-        obs_type="manyhot",
-        action_type=action_type,
-        max_steps=max_steps,
-    )
-    expert = Expert(noise_std=noise_std, seed=seed)
+    result = evaluate(expert_policy(noise_std, seed), game, n_layouts, obs_type="manyhot",
+                      action_type=action_type, seed=seed, max_steps=max_steps)
+    # the same layouts again, only to read their fewest-move counts
+    env = gym.make_vec(visgail.GAMES[game], num_envs=int(n_layouts), vectorization_mode="vector_entry_point",
+                       obs_type="manyhot", action_type=action_type, max_steps=max_steps)
     env.reset(seed=seed)
     optimal = np.array([layout.optimal_moves() for layout in find_world(env).layouts], dtype=np.int64)
-    steps = np.zeros(n_layouts, dtype=np.int64)
-    success = np.zeros(n_layouts, dtype=bool)
-    finished = np.zeros(n_layouts, dtype=bool)
-    while not finished.all():
-        _, _, terminated, truncated, info = env.step(expert(env))
-        new = (terminated | truncated) & ~finished
-        steps[new] = info["steps"][new]
-        success[new] = terminated[new]
-        finished |= new
     env.close()
-    return steps, success, optimal
+    return result.steps, result.successes, optimal
 
 
 def evaluate_expert(
