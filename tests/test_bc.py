@@ -8,6 +8,7 @@ import torch
 from visgail.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
 from visgail.datasets import generate_dataset
 from visgail.evaluate import evaluate, random_policy, torch_policy
+from visgail.keypoints import CellKeypointEncoder
 from visgail.nets import ImageEncoder, ManyHotEncoder, Policy
 
 
@@ -24,6 +25,22 @@ def test_bc_on_image_expert_data_beats_the_random_agent():
     bc = evaluate(torch_policy(policy, deterministic=True), 1, 200, goal_pos=(5, 5))
     rand = evaluate(random_policy("continuous", seed=0), 1, 200, goal_pos=(5, 5))
     assert bc.success_rate >= 0.9 and rand.success_rate < 0.9
+    assert bc.mean < 0.25 * rand.mean, (bc, rand)
+
+
+def test_bc_on_100_random_layout_image_demos_beats_the_random_agent():
+    """Issue 3's claim on fully random Game 1 layouts, 100 image trajectories. The paper's
+    CNN does not get there (notebook 05 and the report: about 280 steps); the cell-keypoint
+    encoder (``visgail.keypoints``, beyond the paper) does, because it reads positions."""
+    data = generate_dataset(1, 100, obs_type="image", action_type="discrete", seed=0)
+    torch.manual_seed(0)
+    policy = Policy(CellKeypointEncoder(keypoints=8, hidden=32), discrete=True)
+    cfg = BCConfig(epochs=150, batch_size=64, lr=1e-3, lr_decay=1.0)
+    result = train_bc(policy, data, cfg, seed=0, progress=False)
+    assert result.history[result.best_epoch]["val_acc"] > 0.7 > result.history[0]["val_acc"]
+    bc = evaluate(torch_policy(policy, deterministic=False), 1, 200, action_type="discrete")
+    rand = evaluate(random_policy("discrete", seed=0), 1, 200, action_type="discrete")
+    assert bc.success_rate >= 0.95 and rand.success_rate < 0.9
     assert bc.mean < 0.25 * rand.mean, (bc, rand)
 
 
