@@ -156,3 +156,22 @@ def test_rollout_refuses_next_step_autoreset():
     with pytest.raises(ValueError, match="n_steps"):
         collect_rollout(policy, venv, 0, state=state, generator=torch.Generator())
     venv.close()
+
+
+def test_transition_next_obs_is_the_true_next_state(maze_batches):
+    from visgail.rollout import transition_next_obs
+
+    _, first, second, _ = maze_batches
+    for batch, after in ((first, second.obs[0]), (second, None)):
+        nxt = transition_next_obs(batch)
+        assert nxt.shape == batch.obs.shape
+        t, n = batch.final_index.T
+        np.testing.assert_array_equal(nxt[t, n], batch.final_obs)  # not the next episode's first frame
+        assert not np.array_equal(nxt[t, n], np.concatenate([batch.obs[1:], batch.next_obs[None]])[t, n])
+        cont = ~batch.dones
+        cont[-1] = False
+        np.testing.assert_array_equal(nxt[:-1][cont[:-1]], batch.obs[1:][cont[:-1]])
+        last = ~batch.dones[-1]
+        np.testing.assert_array_equal(nxt[-1][last], batch.next_obs[last])
+        if after is not None:
+            np.testing.assert_array_equal(batch.next_obs, after)

@@ -8,6 +8,17 @@ One iteration, in InfoGAIL's order (``wgail_info_0/models.py``):
    in ``visgail.adversarial``);
 4. one TRPO step on those rewards and one value-baseline fit (``visgail.trpo_loop``).
 
+Two extensions beyond the paper, both off by default:
+
+- ``absorbing=True`` (DAC, Kostrikov et al. 2019; ``visgail.absorbing``): the expert set
+  gets one all-zero absorbing sample per successful trajectory and the policy set one
+  per episode that ended ``terminated``; the step that ends such an episode earns
+  ``gamma / (1 - gamma) * r(s_abs)`` on top, removing the sign bias of a fixed-sign
+  per-step reward in episodes that end on success.
+- ``discriminator="airl"`` (Fu, Luo & Levine 2018; ``visgail.airl``): the discriminator
+  scores ``(s, a, s')`` through ``f = g(s) + gamma h(s') - h(s)`` and the policy's log-
+  probability, and the reward is ``f - log pi(a|s)``.
+
 Everything random in iteration ``i`` is drawn from generators seeded by ``(seed, i)``
 (layouts, action noise, minibatches, the Fisher subsample), so a run resumed from a
 checkpoint repeats exactly what the uninterrupted run does. The policy sees the
@@ -21,6 +32,7 @@ config; written atomically every ``checkpoint_every`` iterations and at the end)
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import time
@@ -40,10 +52,19 @@ from visgail.adversarial import (
     discriminator_reward,
     train_discriminator,
 )
+from visgail.absorbing import (
+    AbsorbingFeatures,
+    add_absorbing_bonus,
+    expert_absorbing_count,
+    policy_absorbing_count,
+    with_absorbing,
+)
+from visgail.airl import AIRLConfig, AIRLDiscriminator, airl_reward, expert_transitions, policy_transitions, train_airl
 from visgail.atomic import atomic_write
 from visgail.checkpoint import (
     CheckpointError,
     capture_rng,
+    config_from_dict,
     config_to_dict,
     load_checkpoint,
     save_checkpoint,
@@ -55,7 +76,7 @@ from visgail.rollout import collect_rollout, start_rollout
 from visgail.trpo import TRPOConfig, check_finite
 from visgail.trpo_loop import episode_metrics, update_from_batch
 
-DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan")
+DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan", "airl")
 
 
 @dataclass(frozen=True)
@@ -72,11 +93,20 @@ class GAILConfig:
     manyhot_layers: int = 1
     """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1."""
     discriminator: str = "wgan"
-    """``"wgan"`` (InfoGAIL's critic, the paper's choice) or ``"gan"`` (original GAIL)."""
+    """``"wgan"`` (InfoGAIL's critic, the paper's choice), ``"gan"`` (original GAIL) or
+    ``"airl"`` (AIRL's ``f(s, s') - log pi`` discriminator, ``visgail.airl``)."""
     reward: str | None = None
-    """Reward form (``visgail.adversarial.REWARD_KINDS``); None: the discriminator's default."""
+    """Reward form (``visgail.adversarial.REWARD_KINDS``); None: the discriminator's default
+    (AIRL's reward is always ``f - log pi``: leave None)."""
+    absorbing: bool = False
+    """DAC absorbing states (``visgail.absorbing``; GAN/WGAN only). With the WGAN critic
+    and a shared, unclipped encoder, the critic then stops training the encoder."""
     shared_encoder: bool = True
     """Policy and discriminator share the CNN and both losses update it (Fig. 2)."""
+    disc_trains_encoder: bool = True
+    """With ``shared_encoder``: the discriminator's loss trains the encoder too (Fig. 2).
+    False: only TRPO does (the discriminator reads it detached); forced False by
+    ``absorbing`` with an unclipped WGAN critic (``visgail.absorbing``)."""
     clip_shared_encoder: bool = False
     """WGAN: also clip the shared encoder's weights (otherwise only the critic's head)."""
     iterations: int = 150
@@ -101,14 +131,24 @@ class GAILConfig:
     """The WGAN critic's settings (InfoGAIL)."""
     gan: GANConfig = field(default_factory=GANConfig)
     """The GAN discriminator's settings."""
+    airl: AIRLConfig = field(default_factory=AIRLConfig)
+    """The AIRL discriminator's settings."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
 
     def __post_init__(self) -> None:
         if self.discriminator not in DISCRIMINATORS:
             raise ValueError(f"unknown discriminator {self.discriminator!r}: choose one of {list(DISCRIMINATORS)}")
-        if self.reward is not None and self.reward not in REWARD_KINDS:
+        if self.discriminator == "airl":
+            if self.reward not in (None, "airl"):
+                raise ValueError(f"reward {self.reward!r} does not apply to discriminator 'airl' (its reward is "
+                                 "f - log pi): leave reward None")
+            if self.absorbing:
+                raise ValueError("absorbing=True is implemented for discriminator 'wgan' or 'gan', not 'airl'")
+        elif self.reward is not None and self.reward not in REWARD_KINDS:
             raise ValueError(f"unknown reward {self.reward!r}: choose one of {list(REWARD_KINDS)} or None")
+        if not isinstance(self.absorbing, bool):
+            raise ValueError(f"absorbing must be True or False, got {self.absorbing!r}")
         for name in ("iterations", "num_envs", "n_steps", "checkpoint_every"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -116,12 +156,14 @@ class GAILConfig:
 
     @property
     def reward_kind(self) -> str:
-        """The reward form in use."""
+        """The reward form in use (``"airl"`` for AIRL)."""
+        if self.discriminator == "airl":
+            return "airl"
         return self.reward or (self.wgan.reward if self.discriminator == "wgan" else self.gan.reward)
 
     @property
-    def disc_config(self) -> WGANConfig | GANConfig:
-        return self.wgan if self.discriminator == "wgan" else self.gan
+    def disc_config(self) -> WGANConfig | GANConfig | AIRLConfig:
+        return {"wgan": self.wgan, "gan": self.gan, "airl": self.airl}[self.discriminator]
 
 
 @dataclass
@@ -130,7 +172,7 @@ class GAILModels:
 
     policy: Policy
     value: ValueNet
-    disc: Discriminator
+    disc: Discriminator | AIRLDiscriminator
     value_opt: torch.optim.Optimizer
     disc_opt: torch.optim.Optimizer
 
@@ -175,10 +217,25 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
     policy = build_policy(config, obs_shape)
     disc_enc = policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape,
                                                                          config.manyhot_layers)
-    disc = Discriminator(disc_enc, discrete=policy.discrete)
+    detach = config.shared_encoder and not config.disc_trains_encoder
+    if config.absorbing:
+        # DAC: s_abs reaches the critic as the zero representation, and a WGAN critic
+        # must not train an unclipped shared encoder (why: visgail.absorbing)
+        detach |= config.discriminator == "wgan" and config.shared_encoder and not config.clip_shared_encoder
+        disc_enc = AbsorbingFeatures(disc_enc, detach=detach)
+    elif detach:
+        disc_enc = AbsorbingFeatures(disc_enc, detach=True)  # no zero frames here: a plain detach
+    if config.discriminator == "airl":
+        disc = AIRLDiscriminator(disc_enc, gamma=config.trpo.gamma)
+    else:
+        disc = Discriminator(disc_enc, discrete=policy.discrete)
     value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
     value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr)
-    return GAILModels(policy, value, disc, value_opt, discriminator_optimizer(disc.parameters(), config.disc_config))
+    if config.discriminator == "airl":
+        disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)
+    else:
+        disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
+    return GAILModels(policy, value, disc, value_opt, disc_opt)
 
 
 def iteration_seed(seed: int, iteration: int, stream: int) -> int:
@@ -209,19 +266,13 @@ def gail_iteration(
     batch, _ = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
     t1 = time.perf_counter()
     t, n = batch.num_steps, batch.num_envs
-    obs = batch.obs.reshape(t * n, *batch.obs.shape[2:])
-    act = _env_actions(batch.actions.reshape(t * n, *batch.actions.shape[2:]), models.policy.discrete)
-    exp_act = expert.actions.astype(np.int64) if models.policy.discrete else expert.actions.astype(np.float32)
-    dcfg = config.disc_config
-    clip_params = None
-    if config.shared_encoder and not config.clip_shared_encoder:
-        clip_params = list(models.disc.net.parameters())
+    extra: dict[str, float] = {}
     try:
-        disc_stats = train_discriminator(models.disc, models.disc_opt, (expert.observations, exp_act), (obs, act),
-                                         dcfg, iteration=iteration, rng=rng, clip_params=clip_params)
-        check_finite("discriminator loss", disc_stats["loss"])
+        if config.discriminator == "airl":
+            disc_stats, rewards, extra = _airl_rewards(models, batch, expert, config, rng)
+        else:
+            disc_stats, rewards, extra = _gan_rewards(models, batch, expert, config, rng, iteration)
         t2 = time.perf_counter()
-        rewards = discriminator_reward(models.disc, obs, act, config.reward_kind).reshape(t, n)
         check_finite("rewards", rewards)
         t3 = time.perf_counter()
         policy_stats = update_from_batch(models.policy, models.value, models.value_opt, batch, rewards, config.trpo,
@@ -235,8 +286,56 @@ def gail_iteration(
     row = {"iteration": iteration, "env_steps": (iteration + 1) * t * n, **episode_metrics(batch)}
     row |= {f"disc_{k}": v for k, v in disc_stats.items()}
     row |= policy_stats
+    row |= extra
     row |= {"rollout_s": t1 - t0, "critic_s": t2 - t1, "reward_s": t3 - t2, "policy_s": t4 - t3, "time_s": t4 - t0}
     return {k: _json_number(v) for k, v in row.items()}
+
+
+def _gan_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig,
+                 rng: np.random.Generator, iteration: int) -> tuple[dict, np.ndarray, dict]:
+    """GAN/WGAN: train on ``(s, a)`` pairs (plus absorbing samples), return the
+    discriminator's stats, the ``(T, N)`` rewards and extra metrics."""
+    t, n = batch.num_steps, batch.num_envs
+    discrete = models.policy.discrete
+    obs = batch.obs.reshape(t * n, *batch.obs.shape[2:])
+    act = _env_actions(batch.actions.reshape(t * n, *batch.actions.shape[2:]), discrete)
+    exp_obs = expert.observations
+    exp_act = expert.actions.astype(np.int64) if discrete else expert.actions.astype(np.float32)
+    if config.absorbing:
+        exp_obs, exp_act = with_absorbing(exp_obs, exp_act, expert_absorbing_count(expert), discrete=discrete)
+        obs, act = with_absorbing(obs, act, policy_absorbing_count(batch), discrete=discrete)
+    clip_params = None
+    if config.shared_encoder and not config.clip_shared_encoder:
+        clip_params = list(models.disc.net.parameters())
+    disc_stats = train_discriminator(models.disc, models.disc_opt, (exp_obs, exp_act), (obs, act),
+                                     config.disc_config, iteration=iteration, rng=rng, clip_params=clip_params)
+    check_finite("discriminator loss", disc_stats["loss"])
+    if not config.absorbing:
+        return disc_stats, discriminator_reward(models.disc, obs, act, config.reward_kind).reshape(t, n), {}
+    # score the T*N steps and one absorbing sample (the last row) in one pass
+    scored_obs, scored_act = with_absorbing(obs[: t * n], act[: t * n], 1, discrete=discrete)
+    r = discriminator_reward(models.disc, scored_obs, scored_act, config.reward_kind)
+    r_abs = float(r[-1])
+    rewards = add_absorbing_bonus(r[:-1].reshape(t, n), batch, r_abs, config.trpo.gamma)
+    extra = {"absorbing_expert": float(expert_absorbing_count(expert)),
+             "absorbing_policy": float(policy_absorbing_count(batch)), "reward_absorbing": r_abs,
+             "mean_step_reward": float(r[:-1].mean())}
+    return disc_stats, rewards, extra
+
+
+def _airl_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig,
+                  rng: np.random.Generator) -> tuple[dict, np.ndarray, dict]:
+    """AIRL: train on ``(s, a, s')`` transitions; rewards ``f - log pi``."""
+    exp_tr = expert_transitions(expert)
+    if models.policy.discrete:
+        exp_tr = dataclasses.replace(exp_tr, actions=exp_tr.actions.astype(np.int64))
+    else:
+        exp_tr = dataclasses.replace(exp_tr, actions=exp_tr.actions.astype(np.float32))
+    pol_tr = policy_transitions(batch)
+    disc_stats = train_airl(models.disc, models.disc_opt, models.policy, exp_tr, pol_tr, config.airl, rng=rng)
+    check_finite("discriminator loss", disc_stats["loss"])
+    r, f = airl_reward(models.disc, models.policy, pol_tr)
+    return disc_stats, r.reshape(batch.num_steps, batch.num_envs), {"mean_f": float(f.mean())}
 
 
 def _json_number(value):
@@ -301,7 +400,11 @@ def train_gail(
     start = 0
     if ckpt_path.exists():
         ckpt = load_checkpoint(ckpt_path, expect_kind="gail")
-        saved = {"config": ckpt.config, **{k: ckpt.state["identity"].get(k) for k in identity}}
+        try:  # through the dataclass, so that fields added since the checkpoint take their defaults
+            saved_config = config_to_dict(config_from_dict(GAILConfig, ckpt.config))
+        except (TypeError, ValueError) as err:
+            raise CheckpointError(f"{ckpt_path} holds a config this code cannot read ({err}): use a new run_dir")
+        saved = {"config": saved_config, **{k: ckpt.state["identity"].get(k) for k in identity}}
         want = {"config": config_to_dict(config), **identity}
         if json.dumps(saved, sort_keys=True, default=str) != json.dumps(want, sort_keys=True, default=str):
             diff = [k for k in want if json.dumps(saved[k], default=str) != json.dumps(want[k], default=str)]
@@ -340,8 +443,6 @@ def train_gail(
 
 def load_gail_policy(run_dir: str | Path) -> tuple[Policy, GAILConfig]:
     """The trained policy of the run in ``run_dir`` and its config."""
-    from visgail.checkpoint import config_from_dict
-
     ckpt = load_checkpoint(Path(run_dir) / "checkpoint.pt", expect_kind="gail")
     config = config_from_dict(GAILConfig, ckpt.config)
     venv = make_env(config, num_envs=1)

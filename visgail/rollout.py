@@ -271,3 +271,15 @@ def batch_values(
     if len(batch.final_index):
         next_values[batch.final_index[:, 0], batch.final_index[:, 1]] = run(batch.final_obs)
     return values, next_values
+
+
+def transition_next_obs(batch: RolloutBatch) -> np.ndarray:
+    """``(T, N, *obs_shape)`` observation that followed each step: ``obs[t + 1]``,
+    ``next_obs`` after the batch's last step, and the episode's true last observation
+    (``final_obs``) where the step ended an episode (SAME_STEP autoreset has already
+    put the next episode's first frame in ``obs[t + 1]`` there). With ``batch.terminated``
+    these make the ``(s, a, s', done)`` transitions AIRL's discriminator scores."""
+    out = np.concatenate([batch.obs[1:], batch.next_obs[None]], axis=0)
+    if len(batch.final_index):
+        out[batch.final_index[:, 0], batch.final_index[:, 1]] = batch.final_obs
+    return out
