@@ -23,7 +23,7 @@ moments) are restored from a snapshot and the same iteration runs again under
 ``torch.utils.flop_counter.FlopCounterMode``; every random stream of an iteration is
 seeded by ``(seed, iteration)``, so the counted pass performs the same computation
 (the script checks that its metrics equal the timed pass's). The counter sees every
-matmul and convolution, forward and backward (double-backward in the Fisher products
+matmul and convolution, forward and backward (the Fisher products' ``jvp`` and ``vjp``
 included); elementwise ops, optimizer updates and the env are not counted (they are
 memory-bound, and the floor is a compute floor). ``analytic`` in the output gives the
 per-frame forward FLOPs of each network from its layer shapes, as a cross-check.

@@ -119,3 +119,40 @@ def test_minibatches_of_uint8_images_are_sampled_reproducibly():
     assert r.shape == (40,) and r.dtype == np.float64 and (r >= 0).all()
     with pytest.raises(ValueError, match="40 observations but 3 actions"):
         adv.gan_step(disc, opt, obs, act[:3], obs, act, rng=rng)
+
+
+@pytest.mark.parametrize("config", [adv.WGANConfig(), adv.GANConfig()])
+def test_discriminator_optimizer_steps_like_the_plain_optimizer(config):
+    """The multi-tensor (foreach / fused) optimizers make the plain optimizer's updates."""
+    nets = [_disc(0), _disc(0)]
+    plain = (torch.optim.RMSprop(nets[0].parameters(), lr=config.lr) if isinstance(config, adv.WGANConfig)
+             else torch.optim.Adam(nets[0].parameters(), lr=config.lr, betas=config.betas))
+    opts = [plain, adv.discriminator_optimizer(nets[1].parameters(), config)]
+    obs, act = torch.randn(16, 4), torch.randn(16, 2)
+    for _ in range(3):
+        for net, opt in zip(nets, opts):
+            opt.zero_grad()
+            net(obs, act).square().mean().backward()
+            opt.step()
+    for a, b in zip(nets[0].parameters(), nets[1].parameters()):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-7)
+    assert not torch.equal(next(_disc(0).parameters()), next(nets[1].parameters()))  # they did move
+
+
+def test_image_encoder_matches_its_layers_forward_and_backward():
+    """The channels-last forward (in-place LeakyReLU, layout-keeping flatten) computes
+    ``self.conv`` on the normalised NCHW frames, values and gradients."""
+    torch.manual_seed(0)
+    enc = ImageEncoder()
+    obs = torch.randint(0, 256, (4, 53, 53, 3), dtype=torch.uint8)
+    weight = torch.randn(4, enc.out_dim)
+    got = enc(obs)
+    (got * weight).sum().backward()
+    grads = [p.grad.clone() for p in enc.parameters()]
+    enc.zero_grad()
+    want = enc.conv(((obs.float() - 128.0) / 128.0).permute(0, 3, 1, 2).contiguous())
+    (want * weight).sum().backward()
+    assert got.shape == (4, 9216) and got.is_contiguous()
+    torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
+    for g, p in zip(grads, enc.parameters()):
+        torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-5)

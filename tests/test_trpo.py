@@ -6,7 +6,7 @@ import torch
 from torch import nn
 from torch.distributions import Categorical, Independent, Normal, kl_divergence
 
-from visgail.nets import FlatEncoder, Policy, ValueNet
+from visgail.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
 from visgail.trpo import (
     TRPOConfig,
     conjugate_gradient,
@@ -257,3 +257,69 @@ def test_train_trpo_names_iteration_of_non_finite_reward():
             reward_fn=lambda batch: np.full(batch.rewards.shape, np.nan),
             progress=False,
         )
+
+
+class TinyConvPolicy(nn.Module):
+    """A small CNN policy in the shape of the paper's (conv - LeakyReLU - FC, Tanh mean or
+    logits), with the state-independent log-std."""
+
+    def __init__(self, discrete: bool) -> None:
+        super().__init__()
+        self.discrete = discrete
+        self.conv = nn.Sequential(nn.Conv2d(2, 3, 3, stride=2), nn.LeakyReLU(), nn.Flatten())
+        self.head = nn.Sequential(nn.Linear(12, 5), nn.LeakyReLU(), nn.Linear(5, 3 if discrete else 2))
+        self.log_std = nn.Parameter(torch.tensor([-0.3, 0.2]))
+
+    def forward(self, obs):
+        out = self.head(self.conv(obs))
+        if self.discrete:
+            return Categorical(logits=out)
+        return Independent(Normal(torch.tanh(out), self.log_std.exp().expand_as(out)), 1)
+
+
+@pytest.mark.parametrize("discrete", [True, False])
+@pytest.mark.parametrize("subsample", [1.0, 0.5])
+def test_gauss_newton_fvp_equals_double_backward(discrete, subsample):
+    torch.manual_seed(1)
+    policy = TinyConvPolicy(discrete).double()
+    obs = torch.randn(6, 2, 5, 5, dtype=torch.float64)
+    v = torch.randn(get_flat_params(trainable(policy)).numel(), dtype=torch.float64)
+    got, want = (
+        fisher_vector_product(policy, obs, v, damping=0.1, subsample=subsample,
+                              generator=torch.Generator().manual_seed(2), method=method)
+        for method in ("gauss_newton", "double_backward")
+    )
+    torch.testing.assert_close(got, want, rtol=1e-9, atol=1e-12)
+    assert (got - 0.1 * v).norm() > 0.1 * got.norm()  # the Fisher part is not negligible
+
+
+def test_gauss_newton_fvp_equals_double_backward_on_image_policy():
+    torch.manual_seed(0)
+    policy = Policy(ImageEncoder(), discrete=False)
+    obs = torch.randint(0, 256, (3, 53, 53, 3), dtype=torch.uint8)
+    v = torch.randn(get_flat_params(trainable(policy)).numel())
+    got, want = (fisher_vector_product(policy, obs, v, damping=0.0, method=m) for m in ("gauss_newton", "double_backward"))
+    torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-4 * float(want.abs().max()))
+
+
+def test_fvp_refuses_unknown_method():
+    policy = TinyPolicy(True)
+    with pytest.raises(ValueError, match="method must be one of"):
+        fisher_vector_product(policy, torch.randn(2, 3), torch.zeros(28), damping=0.1, method="exact")
+
+
+def test_value_step_uses_given_values_for_the_loss_before():
+    torch.manual_seed(0)
+    obs, returns = torch.randn(32, 4), torch.randn(32)
+    stats = []
+    for given in (False, True):
+        torch.manual_seed(1)
+        net = ValueNet(FlatEncoder(4))
+        opt = torch.optim.Adam(net.parameters(), lr=1e-3)
+        with torch.no_grad():
+            values = net(obs) if given else None
+        stats.append(value_step(net, opt, obs, returns, epochs=2, batch_size=8,
+                                generator=torch.Generator().manual_seed(0), values=values))
+    assert stats[0] == pytest.approx(stats[1], rel=1e-6)
+    with pytest.raises(ValueError, match="values must have"):
+        value_step(net, opt, obs, returns, epochs=1, batch_size=8, values=torch.zeros(3))

@@ -185,7 +185,7 @@ def build_cartpole_models(config: GAILConfig, seed: int) -> GAILModels:
     policy = Policy(FlatEncoder(OBS_DIM), discrete=True, act_dim=N_ACTIONS)
     disc = Discriminator(FlatEncoder(OBS_DIM), discrete=True, act_dim=N_ACTIONS)
     value = ValueNet(FlatEncoder(OBS_DIM))
-    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr)
+    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr, fused=True)
     return GAILModels(policy, value, disc, value_opt, discriminator_optimizer(disc.parameters(), config.disc_config))
 
 

@@ -230,7 +230,7 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
     else:
         disc = Discriminator(disc_enc, discrete=policy.discrete)
     value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
-    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr)
+    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr, fused=True)
     if config.discriminator == "airl":
         disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)
     else:

@@ -32,8 +32,41 @@ from torch.distributions import Categorical, Distribution, Independent, Normal
 from visgail.constants import GRID_SIZE, IMAGE_SIZE
 
 
+class _ToContiguous(torch.autograd.Function):
+    """``x.contiguous()`` whose gradient goes back in ``x``'s memory format.
+
+    ``ImageEncoder`` computes its convolutions channels-last (the NHWC frames, permuted,
+    already are) and flattens in NCHW order; a plain ``.contiguous()`` would send the
+    flattened features' NCHW gradient into the channels-last convolution backward and the
+    LeakyReLU backward, which then run on mismatched layouts (measured: about a quarter of
+    a critic step). Only the layout of the copy differs: the values are the same."""
+
+    @staticmethod
+    def forward(x: torch.Tensor) -> torch.Tensor:
+        return x.contiguous()
+
+    @staticmethod
+    def setup_context(ctx, inputs, output) -> None:
+        (x,) = inputs
+        ctx.channels_last = x.dim() == 4 and not x.is_contiguous() and x.is_contiguous(
+            memory_format=torch.channels_last
+        )
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        return grad.contiguous(memory_format=torch.channels_last) if ctx.channels_last else grad
+
+    @staticmethod
+    def jvp(ctx, tangent: torch.Tensor) -> torch.Tensor:
+        return tangent.contiguous()
+
+
 class ImageEncoder(nn.Module):
-    """``(B, 53, 53, 3)`` uint8 frames -> ``(B, 9216)`` features."""
+    """``(B, 53, 53, 3)`` uint8 frames -> ``(B, 9216)`` features.
+
+    ``self.conv`` holds the layers (Conv, LeakyReLU, Conv, LeakyReLU, Flatten); ``forward``
+    applies them in that order, in channels-last layout (the frames' own), with the first
+    LeakyReLU in place and the features flattened in NCHW order (channel, row, column)."""
 
     def __init__(self, image_size: int = IMAGE_SIZE) -> None:
         super().__init__()
@@ -48,8 +81,11 @@ class ImageEncoder(nn.Module):
         self.out_dim = 64 * side * side
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = (obs.float() - 128.0) / 128.0
-        return self.conv(x.permute(0, 3, 1, 2))
+        conv1, act1, conv2, act2, flatten = self.conv
+        x = ((obs.float() - 128.0) / 128.0).permute(0, 3, 1, 2)
+        h = nn.functional.leaky_relu(conv1(x), act1.negative_slope, inplace=True)
+        h = nn.functional.leaky_relu(_ToContiguous.apply(conv2(h)), act2.negative_slope, inplace=True)
+        return flatten(h)
 
 
 class ManyHotEncoder(nn.Module):

@@ -23,9 +23,11 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 from torch import nn
-from torch.distributions import kl_divergence
+from torch.distributions import Categorical, Distribution, Independent, Normal, kl_divergence
 
 ADVANTAGE_NORMS = ("std", "mean_std", "none")
+FVP_METHODS = ("gauss_newton", "double_backward")
+"""How ``make_fvp`` applies the KL Hessian (see there)."""
 
 
 @dataclass(frozen=True)
@@ -135,11 +137,11 @@ def conjugate_gradient(
         if rr <= residual_tol:
             break
         Ap = Avp(p)
-        alpha = rr / p.dot(Ap)
-        x += alpha * p
-        r -= alpha * Ap
+        alpha = float(rr / p.dot(Ap))
+        x.add_(p, alpha=alpha)  # in place: these vectors are as long as the policy
+        r.sub_(Ap, alpha=alpha)
         rr_new = r.dot(r)
-        p = r + (rr_new / rr) * p
+        p = p.mul_(float(rr_new / rr)).add_(r)
         rr = rr_new
     return x
 
@@ -185,19 +187,59 @@ def _gen_device(generator: torch.Generator | None, like: torch.Tensor) -> torch.
     return generator.device if generator is not None else like.device
 
 
+def _fisher_outputs(dist: Distribution) -> tuple[torch.Tensor, ...] | None:
+    """The tensors that parameterise ``dist`` (the Gauss-Newton products' outputs), or
+    None for a distribution ``_fisher_weight`` does not know: a categorical's logits,
+    a diagonal Gaussian's mean and scale."""
+    if isinstance(dist, Categorical):
+        return (dist.logits,)
+    if isinstance(dist, Independent) and isinstance(dist.base_dist, Normal):
+        return (dist.base_dist.loc, dist.base_dist.scale)
+    return None
+
+
+def _fisher_weight(old: tuple[torch.Tensor, ...], u: tuple[torch.Tensor, ...]) -> tuple[torch.Tensor, ...]:
+    """``M u``, ``M`` the Fisher matrix of one sample's distribution in the parameters
+    ``_fisher_outputs`` returns, at their values ``old``: ``diag(p) - p p'`` on a
+    categorical's logits; ``1 / sigma^2`` on a Gaussian's mean and ``2 / sigma^2`` on its
+    scale (per dimension)."""
+    if len(old) == 1:
+        p = old[0].softmax(-1)
+        pu = p * u[0]
+        return (pu - p * pu.sum(-1, keepdim=True),)
+    var = old[1] ** 2
+    return (u[0] / var, 2.0 * u[1] / var)
+
+
 def make_fvp(
     policy: nn.Module,
     obs: torch.Tensor,
     damping: float,
     subsample: float = 1.0,
     generator: torch.Generator | None = None,
+    *,
+    method: str = "gauss_newton",
 ) -> Callable[[torch.Tensor], torch.Tensor]:
     """``v -> (H + damping I) v`` with ``H`` the Hessian of ``mean KL(pi_k || pi_theta)`` at
     ``theta = theta_k`` (the current parameters), i.e. the Fisher matrix of the policy.
 
     ``subsample < 1`` evaluates it on ``ceil(subsample * B)`` observations drawn once
     (without replacement, from ``generator``), as openai/imitation ``optim.py`` (10%).
+
+    ``method``:
+
+    - ``"gauss_newton"`` (default): ``H = J' M J / B``, ``J`` the Jacobian of the
+      distribution's parameters (logits; or mean and scale) with respect to ``theta``
+      and ``M`` their Fisher matrix (``_fisher_weight``). At ``theta_k`` the KL's gradient
+      in those parameters is zero, so this is the Hessian exactly, not an approximation.
+      One product is one ``torch.func.jvp`` (``J v``) and one ``vjp`` (``J' u``) whose
+      forward is computed once here: about half the cost of a double backward. Falls
+      back to ``"double_backward"`` for distributions other than a ``Categorical`` or an
+      ``Independent(Normal)``.
+    - ``"double_backward"``: the gradient of ``grad(KL) . v`` (Schulman et al.'s code).
     """
+    if method not in FVP_METHODS:
+        raise ValueError(f"method must be one of {FVP_METHODS}, got {method!r}")
     params = trainable(policy)
     if subsample < 1.0:
         k = max(1, math.ceil(subsample * obs.shape[0]))
@@ -206,11 +248,33 @@ def make_fvp(
         obs = obs[idx]
     with torch.no_grad():
         old = policy(obs)
+    old_out = _fisher_outputs(old) if method == "gauss_newton" else None
+
+    if old_out is None:
+
+        def fvp(v: torch.Tensor) -> torch.Tensor:
+            kl = kl_divergence(old, policy(obs)).mean()
+            g = flat_grad(kl, params, create_graph=True)
+            return flat_grad(g.dot(v), params) + damping * v
+
+        return fvp
+
+    names = [name for name, p in policy.named_parameters() if p.requires_grad]
+    shapes = [p.shape for p in params]
+    sizes = [p.numel() for p in params]
+    batch = obs.shape[0]
+
+    def outputs(flat: torch.Tensor) -> tuple[torch.Tensor, ...]:
+        views = {n: t.view(shape) for n, t, shape in zip(names, flat.split(sizes), shapes)}
+        return _fisher_outputs(torch.func.functional_call(policy, views, (obs,)))
+
+    theta = get_flat_params(params)
+    _, vjp_fn = torch.func.vjp(outputs, theta)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:
-        kl = kl_divergence(old, policy(obs)).mean()
-        g = flat_grad(kl, params, create_graph=True)
-        return flat_grad(g.dot(v), params) + damping * v
+        _, jv = torch.func.jvp(outputs, (theta,), (v,))
+        (out,) = vjp_fn(_fisher_weight(old_out, jv))
+        return out.div_(batch).add_(v, alpha=damping)
 
     return fvp
 
@@ -222,9 +286,11 @@ def fisher_vector_product(
     damping: float,
     subsample: float = 1.0,
     generator: torch.Generator | None = None,
+    *,
+    method: str = "gauss_newton",
 ) -> torch.Tensor:
     """One product ``(H + damping I) v``; see ``make_fvp``."""
-    return make_fvp(policy, obs, damping, subsample, generator)(v)
+    return make_fvp(policy, obs, damping, subsample, generator, method=method)(v)
 
 
 @dataclass(frozen=True)
@@ -252,6 +318,7 @@ def line_search(
     steps: int = 10,
     shrink: float = 0.5,
     accept_ratio: float = 0.1,
+    f0: float | None = None,
 ) -> LineSearchResult:
     """Backtracking line search that *maximises* a surrogate under a KL bound.
 
@@ -260,8 +327,11 @@ def line_search(
     for ``f = shrink^j``, ``j < steps``, and accepts the first with ``actual > 0``,
     ``actual / (f * expected_improve) > accept_ratio`` (InfoGAIL ``utils.linesearch``) and
     ``kl <= kl_tolerance * max_kl`` (baselines ``trpo_mpi``; spinningup uses 1.0).
+    ``f0``: the surrogate at ``x0`` if the caller has it (else ``evaluate(x0)`` gives it);
+    ``tries`` counts that evaluation either way.
     """
-    f0, _ = evaluate(x0)
+    if f0 is None:
+        f0, _ = evaluate(x0)
     frac = 1.0
     for j in range(steps):
         x = x0 + frac * full_step
@@ -282,6 +352,17 @@ def normalise_advantages(adv: torch.Tensor, mode: str) -> torch.Tensor:
     if mode == "none":
         return adv
     raise ValueError(f"advantage_norm must be one of {ADVANTAGE_NORMS}, got {mode!r}")
+
+
+def _detached(dist: Distribution) -> Distribution | None:
+    """``dist`` with its parameters detached (a categorical or a diagonal Gaussian),
+    or None for other distributions."""
+    if isinstance(dist, Categorical):
+        return Categorical(logits=dist.logits.detach())
+    if isinstance(dist, Independent) and isinstance(dist.base_dist, Normal):
+        base = dist.base_dist
+        return Independent(Normal(base.loc.detach(), base.scale.detach()), dist.reinterpreted_batch_ndims)
+    return None
 
 
 def trpo_step(
@@ -312,16 +393,22 @@ def trpo_step(
     check_finite("advantages", advantages)
     params = trainable(policy)
     theta0 = get_flat_params(params)
-    with torch.no_grad():
-        old = policy(obs)
-    logp0 = old.log_prob(actions) if old_log_probs is None else old_log_probs.to(theta0.dtype)
+    dist0 = policy(obs)  # pi_k, with the graph for the policy gradient
+    old = _detached(dist0)
+    if old is None:
+        with torch.no_grad():
+            old = policy(obs)
+    logp = dist0.log_prob(actions)
+    logp0 = logp.detach() if old_log_probs is None else old_log_probs.to(theta0.dtype)
     adv = normalise_advantages(advantages.to(theta0.dtype), config.advantage_norm)
 
-    surr = (torch.exp(policy(obs).log_prob(actions) - logp0) * adv).mean()
+    surr = (torch.exp(logp - logp0) * adv).mean()
     check_finite("surrogate", surr)
     g = flat_grad(surr, params)
     check_finite("policy gradient", g)
     stats = {"surrogate_before": float(surr.detach()), "grad_norm": float(g.norm()), "expected_improve": 0.0}
+    # (surrogate, distribution) at the parameters the policy holds at the end
+    final = (stats["surrogate_before"], old)
     if float(g.norm()) > 0:
         fvp = make_fvp(policy, obs, config.cg_damping, config.fvp_subsample, generator)
         step_dir = conjugate_gradient(fvp, g, config.cg_iters, config.cg_residual_tol)
@@ -332,13 +419,15 @@ def trpo_step(
         full_step = torch.sqrt(2 * config.max_kl / shs) * step_dir
         expected = float(g.dot(full_step))
         stats["expected_improve"] = expected
+        last: list = []
 
         @torch.no_grad()
         def evaluate(theta: torch.Tensor) -> tuple[float, float]:
             set_flat_params(params, theta)
             dist = policy(obs)
-            s = (torch.exp(dist.log_prob(actions) - logp0) * adv).mean()
-            return float(s), float(kl_divergence(old, dist).mean())
+            s = float((torch.exp(dist.log_prob(actions) - logp0) * adv).mean())
+            last[:] = [s, dist]
+            return s, float(kl_divergence(old, dist).mean())
 
         result = line_search(
             evaluate,
@@ -350,14 +439,17 @@ def trpo_step(
             steps=config.line_search_steps,
             shrink=config.line_search_shrink,
             accept_ratio=config.line_search_accept,
+            f0=stats["surrogate_before"],
         )
         set_flat_params(params, result.params)
+        if result.accepted:  # the search returns right after evaluating the accepted try
+            final = (last[0], last[1])
         stats |= {"accepted": float(result.accepted), "step_fraction": result.step_fraction}
     else:
         stats |= {"accepted": 0.0, "step_fraction": 0.0}
     with torch.no_grad():
-        dist = policy(obs)
-        stats["surrogate_after"] = float((torch.exp(dist.log_prob(actions) - logp0) * adv).mean())
+        surrogate_after, dist = final
+        stats["surrogate_after"] = surrogate_after
         stats["kl"] = float(kl_divergence(old, dist).mean())
         stats["entropy"] = float(dist.entropy().mean())
     for name, value in stats.items():
@@ -374,13 +466,19 @@ def value_step(
     epochs: int,
     batch_size: int,
     generator: torch.Generator | None = None,
+    values: torch.Tensor | None = None,
 ) -> dict[str, float]:
     """Fit ``V(s)`` to ``returns`` by mean squared error: ``epochs`` shuffled passes of
     minibatches of ``batch_size`` (the last one partial). Returns the full-batch
-    ``value_loss_before`` and ``value_loss_after``."""
+    ``value_loss_before`` and ``value_loss_after``. ``values``: ``value_net(obs)`` as the
+    caller already has it (e.g. GAE's baseline), which spares a forward for the loss before."""
     returns = returns.float()
-    with torch.no_grad():
-        before = float(((value_net(obs) - returns) ** 2).mean())
+    if values is None:
+        with torch.no_grad():
+            values = value_net(obs)
+    if values.shape != returns.shape:
+        raise ValueError(f"values must have the returns' shape {tuple(returns.shape)}, got {tuple(values.shape)}")
+    before = float(((values.detach().to(returns) - returns) ** 2).mean())
     check_finite("value_loss_before", before)
     n = obs.shape[0]
     for _ in range(epochs):

@@ -69,7 +69,8 @@ def update_from_batch(
     """GAE on ``rewards`` with the current ``value_net``, one ``trpo_step`` on the
     batch's own log-probabilities (or, with ``recompute_log_probs``, the current
     policy's: needed when a shared encoder moved since the rollout, as InfoGAIL does),
-    then one ``value_step`` towards the GAE returns.
+    then one ``value_step`` towards the GAE returns (its loss before the fit from the
+    values GAE used, which are the value net's on the same frames).
     Returns the merged stats of both steps plus ``mean_reward`` and ``mean_value``."""
     rewards = np.asarray(rewards, dtype=np.float64)
     if rewards.shape != batch.rewards.shape:
@@ -98,6 +99,7 @@ def update_from_batch(
         epochs=config.value_epochs,
         batch_size=config.value_batch_size,
         generator=generator,
+        values=torch.as_tensor(values.reshape(-1), device=device),
     )
     return stats | {"mean_reward": float(rewards.mean()), "mean_value": float(values.mean())}
 
@@ -134,7 +136,7 @@ def train_trpo(
         raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
     venv = make_sync_vec(env, num_envs) if isinstance(env, str) else env()
     generator = torch.Generator(device=device).manual_seed(seed)
-    optimizer = torch.optim.Adam(value_net.parameters(), lr=config.value_lr)
+    optimizer = torch.optim.Adam(value_net.parameters(), lr=config.value_lr, fused=True)
     history: list[dict[str, float]] = []
     steps = 0
     try:
