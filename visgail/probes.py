@@ -354,3 +354,36 @@ def probe_gail_run(run_dir: str | Path, seed: int, budget: str | ProbeBudget = "
     res = probe_encoder(policy, cfg.obs_type, seed, budget)
     return {"seed": seed, "encoder": label or f"GAIL ({Path(run_dir).name})", "representation": rep,
             "training": "gail", "obs_type": cfg.obs_type, **res}
+
+
+GAIL_BUDGETS: dict[str, dict] = {
+    "full": dict(iterations=25, num_envs=10, n_steps=32, critic_batch=64, warmup_iters=30, warmup_decrement=5),
+    "quick": dict(iterations=2, num_envs=4, n_steps=8, critic_batch=16, warmup_iters=3, warmup_decrement=1),
+}
+"""``gail_manyhot_probe`` sizes: notebook 02's many-hot GAIL run (WGAN critic, InfoGAIL
+reward, shared encoder) with fewer iterations (25 instead of 75: CPU budget)."""
+
+
+def gail_manyhot_probe(seed: int, *, layers: int, budget: str = "full", run_dir: str | Path) -> dict:
+    """Train notebook 02's many-hot GAIL (Game 1, discrete, ``layers``-layer encoder) on
+    the 100 standard demonstrations into ``run_dir`` (resumable), then probe its encoder
+    with ``probe_gail_run``: one row, ``encoder`` = ``"many-hot 1x1, GAIL"`` or
+    ``"many-hot 1x1+3x3, GAIL"``."""
+    from visgail.adversarial import WGANConfig
+    from visgail.gail import GAILConfig, train_gail
+
+    if budget not in GAIL_BUDGETS:
+        raise ValueError(f"unknown budget {budget!r}: choose one of {list(GAIL_BUDGETS)}")
+    g = GAIL_BUDGETS[budget]
+    config = GAILConfig(
+        obs_type="manyhot", action_type="discrete", manyhot_layers=layers, iterations=g["iterations"],
+        num_envs=g["num_envs"], n_steps=g["n_steps"],
+        wgan=WGANConfig(batch_size=g["critic_batch"], warmup_iters=g["warmup_iters"],
+                        warmup_decrement=g["warmup_decrement"]),
+    )
+    demos = _demos("manyhot", get_budget(budget).n_demos, 0)
+    start = time.process_time()
+    train_gail(config, demos, run_dir, seed=seed, progress=False)
+    label = {1: "many-hot 1x1, GAIL", 2: "many-hot 1x1+3x3, GAIL"}[layers]
+    row = probe_gail_run(run_dir, seed, budget, label=label)
+    return row | {"gail_cpu_s": time.process_time() - start, "gail_iterations": config.iterations}

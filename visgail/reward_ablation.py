@@ -51,6 +51,7 @@ import torch
 from visgail import paths
 from visgail.adversarial import WGANConfig
 from visgail.airl import AIRLConfig
+from visgail.atomic import atomic_write
 from visgail.bc import BCConfig, train_bc
 from visgail.datasets import expert_dataset
 from visgail.evaluate import EVAL_SEED, evaluate, torch_policy
@@ -163,10 +164,8 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
     record = {"best_epoch": result.best_epoch, "val_mse": result.history[result.best_epoch]["val_mse"],
               "cpu_s": bc_cpu, "eval": ev}
     state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
-    out_dir.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(".tmp")
-    torch.save({"policy": state, "record": json.dumps(record)}, tmp)
-    tmp.replace(path)
+    with atomic_write(path) as f:  # a unique temporary: two workers may train the same seed's start at once
+        torch.save({"policy": state, "record": json.dumps(record)}, f)
     return state, record
 
 
