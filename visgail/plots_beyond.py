@@ -136,7 +136,10 @@ def plot_ci_bars(
     x = np.arange(len(rows), dtype=np.float64)
     _bars(ax, x, rows, 0.65, [colour(i) for i in range(len(rows))])
     _references(ax, reference_lines)
-    ax.set_xticks(x, [wrap(str(n), 14) for n in names], fontsize=8)
+    labels = [wrap(str(n), 14) for n in names]
+    tilt = len(labels) > 3 and max(len(t) for t in labels) > 9  # long names side by side would overlap
+    ax.set_xticks(x, labels, fontsize=8, rotation=30 if tilt else 0, ha="right" if tilt else "center",
+                  rotation_mode="anchor")
     ax.set_ylabel(ylabel or metric)
     ax.grid(axis="y", color="0.9", zorder=0)
     if reference_lines:
