@@ -67,7 +67,7 @@ def line(text: str, start: str) -> str:
 def test_without_results_every_section_is_not_yet_run(tmp_path):
     text = report(tmp_path, {})
     summary = text.split("## 3.1")[0]
-    assert summary.count("| not yet run |") == 5
+    assert summary.count("| not yet run |") == 6
     assert "| 4.1 | Many-hot input (Figs. 3-4) | not yet run |" in summary
     assert "run `python tools/run_notebook.py 02_manyhot_baseline`" in text
 
@@ -169,3 +169,23 @@ def test_manyhot_and_image_sections_read_notebooks_02_and_03(tmp_path):
     assert line(text, "Fig. 4").endswith("| reproduced |")
     assert line(text, "Fig. 2").endswith("| implemented as described |")
     assert "reproduced (mean within 25%: +5%)" in line(text, "Steps, image GAIL")
+
+
+def test_beyond_section_verdicts_follow_the_numbers(tmp_path):
+    """Notebook 06's targets and comparisons are computed from its results: move a ratio
+    past 1.1 or let two intervals overlap, and the verdict changes."""
+    res = json.loads((paths.RESULTS / "06_beyond_the_dagger_problem.json").read_text())
+    target = res["targets"]["game1"]["discrete"]
+    target["ratio"] |= {"mean": 1.05, "lo": 1.02, "hi": 1.08}
+    target["success_rate"] |= {"mean": 1.0, "lo": 1.0, "hi": 1.0}
+    text = report(tmp_path, {"06_beyond_the_dagger_problem": res})
+    assert "met on the seed mean" in line(text, "Game 1, discrete: <= 1.1x")
+    target["ratio"] |= {"mean": 1.2, "lo": 1.15, "hi": 1.25}
+    succ = {r["variant"]: r for r in res["reward_bias"]["ci"]["success_rate"]}
+    succ["airl"] |= {"mean": 0.4, "lo": 0.3, "hi": 0.5}
+    succ["infogail"] |= {"mean": 0.38, "lo": 0.32, "hi": 0.42}
+    text = report(tmp_path, {"06_beyond_the_dagger_problem": res})
+    assert "not met on the seed mean" in line(text, "Game 1, discrete: <= 1.1x")
+    assert "not separable" in line(text, "airl against InfoGAIL's reward")
+    per_game = line(text, "At least 95% success on each of the 11 games")
+    assert per_game.endswith("| not met |") == (len(res["targets"]["games_at_95"]) < 11)
