@@ -1,4 +1,4 @@
-"""Cell sources of notebooks/04_generalization_quiver.ipynb (built by build_notebooks_04_05.py)."""
+"""Cell sources of notebooks/04_generalization_quiver.ipynb (built by tools/build_notebooks.py)."""
 
 CELLS: list[tuple[str, str]] = [
     ("md", r"""

@@ -1,4 +1,4 @@
-"""Cell sources of notebooks/05_step_count_comparison.ipynb (built by build_notebooks_04_05.py)."""
+"""Cell sources of notebooks/05_step_count_comparison.ipynb (built by tools/build_notebooks.py)."""
 
 CELLS: list[tuple[str, str]] = [
     ("md", r"""

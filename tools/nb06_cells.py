@@ -1,4 +1,4 @@
-"""Cell sources of notebooks/06_beyond_the_dagger_problem.ipynb (built by build_notebook_06.py)."""
+"""Cell sources of notebooks/06_beyond_the_dagger_problem.ipynb (built by tools/build_notebooks.py)."""
 
 CELLS: list[tuple[str, str]] = [
     ("md", r"""

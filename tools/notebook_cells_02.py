@@ -1,4 +1,4 @@
-"""The cells of notebooks/02_manyhot_baseline.ipynb (built by tools/build_notebooks_02_03.py)."""
+"""The cells of notebooks/02_manyhot_baseline.ipynb (built by tools/build_notebooks.py)."""
 
 CELLS: list[tuple[str, str]] = [
     ("md", r'''
@@ -47,7 +47,7 @@ tests do this with `output_dir` set to a temporary folder).
 - `paper`: the paper's claims for this section, in our words (it gives no numbers for the
   many-hot model).
 '''),
-    ("parameters", r'''
+    ("params", r'''
 seed = 0  # networks, layouts, expert noise and every iteration's random streams
 quick = False  # tiny budgets for the tests (well under a minute)
 output_dir = ""  # "" writes to the repo's figures/, results/ and runs/; else to <output_dir>/...

@@ -1,4 +1,4 @@
-"""The cells of notebooks/03_image_model_training.ipynb (built by tools/build_notebooks_02_03.py)."""
+"""The cells of notebooks/03_image_model_training.ipynb (built by tools/build_notebooks.py)."""
 
 CELLS: list[tuple[str, str]] = [
     ("md", r'''
@@ -41,7 +41,7 @@ gives its path under `run`. `quick = True` shrinks every budget for the tests.
 - `paper`: `steps` (Section 4.2's `{mean, std}` for `expert`, `random`, `infogail`, Game 1)
   and `claims` (in our words).
 '''),
-    ("parameters", r'''
+    ("params", r'''
 seed = 0  # networks, layouts, expert noise and every iteration's random streams
 quick = False  # tiny budgets for the tests (well under a minute)
 output_dir = ""  # "" writes to the repo's figures/, results/ and runs/; else to <output_dir>/...
