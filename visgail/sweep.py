@@ -52,11 +52,9 @@ def _read(path: Path, fn: Callable, job: dict[str, Any]) -> dict | None:
     return data["result"] if ok else None
 
 
-def _write(path: Path, fn: Callable, job: dict[str, Any], result: dict) -> None:
+def _serialise(fn: Callable, job: dict[str, Any], result: dict) -> str:
     payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result}
-    text = json.dumps(payload, sort_keys=True, allow_nan=False)
-    with atomic_write(path) as f:
-        f.write(text.encode())
+    return json.dumps(payload, sort_keys=True, allow_nan=False)
 
 
 def _init_worker() -> None:
@@ -98,9 +96,11 @@ def run_sweep(
     def done(i: int, result: dict) -> None:
         if not isinstance(result, dict):
             raise TypeError(f"{fn.__name__} returned {type(result).__name__}, expected a dict")
+        text = _serialise(fn, jobs[i], result)
         if paths[i] is not None:
-            _write(paths[i], fn, jobs[i], result)
-        results[i] = json.loads(json.dumps(result))  # the same object a cache hit gives
+            with atomic_write(paths[i]) as f:
+                f.write(text.encode())
+        results[i] = json.loads(text)["result"]  # the same object a cache hit gives
         bar.update(1)
 
     try:
