@@ -8,7 +8,7 @@ STAMP := $(VENV)/.installed
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
 
-.PHONY: venv test figures notebooks report lab bench clean
+.PHONY: venv test lint format strip figures notebooks report lab bench clean
 
 # The notebooks, one per paper section, in dependency order. `make -j2 figures` runs
 # independent ones side by side; a notebook that needs another's output depends on it.
@@ -25,11 +25,27 @@ $(STAMP): requirements.txt
 	$(PYTHON) -m venv $(VENV)
 	$(VENV)/bin/pip install -q torch==2.13.0
 	$(VENV)/bin/pip install -q -r requirements.txt
-	$(PY) -c "import os, site; open(os.path.join(site.getsitepackages()[0], 'visgail-repo.pth'), 'w').write(os.getcwd() + '\n')"
+	$(VENV)/bin/pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
-test: $(STAMP)
+test: $(STAMP) lint
 	$(PY) -m pytest
+
+# ruff's lint rules and formatting (configured in pyproject.toml) on the whole tree
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+	$(VENV)/bin/ruff format --check .
+
+format: $(STAMP)
+	$(VENV)/bin/ruff check --fix .
+	$(VENV)/bin/ruff format .
+
+# After editing notebooks (in JupyterLab, or their .py twins elsewhere): bring each pair in
+# sync (jupytext updates the older file from the newer), then strip outputs and papermill
+# records from the .ipynb (the twins hold no outputs). In this order, so no edit is lost.
+strip: $(STAMP)
+	$(VENV)/bin/jupytext --sync notebooks/*.ipynb
+	$(VENV)/bin/nbstripout --extra-keys "metadata.papermill cell.metadata.papermill cell.metadata.execution" notebooks/*.ipynb
 
 # Two notebooks at a time (each runs torch on one thread), then the report.
 figures: $(STAMP)
@@ -47,8 +63,9 @@ nb-%: $(STAMP)
 # notebook 05 evaluates the models that notebook 04 trains
 nb-05_step_count_comparison: nb-04_generalization_quiver
 
+# JupyterLab on notebooks/ (as root too); without a display it prints the URL with its token
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab notebooks
+	$(PY) tools/lab.py
 
 # Minigrid lives in its own venv (it is only a yardstick for the env benchmark).
 MINIGRID_PY := build/venv-minigrid/bin/python

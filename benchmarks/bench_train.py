@@ -3,7 +3,7 @@
 Run ``python benchmarks/bench_train.py`` (``--help`` for options). It builds the paper's
 model at ``GAILConfig()``'s defaults (10 layouts x 32 steps = 320 frames an iteration,
 WGAN critic with a shared CNN, TRPO with Fisher products on a 10% subsample) and 100
-expert trajectories of Game 1, then times ``visgail.gail.gail_iteration``:
+expert trajectories of Game 1, then times ``visgail.learn.gail.gail_iteration``:
 
 - iteration 0 once (the critic's warm-up: 120 steps);
 - ``--repeats`` post-warm-up iterations (``iteration = 6, 7, ...``: 10 critic steps
@@ -14,7 +14,7 @@ expert trajectories of Game 1, then times ``visgail.gail.gail_iteration``:
 Each timed iteration is split into the phases ``gail_iteration`` times (``rollout_s``,
 ``critic_s``, ``reward_s``, ``policy_s``), the policy phase further into ``values``
 (the baseline's forward for GAE), ``trpo`` (``trpo_step``) and ``value_fit``
-(``value_step``), by wrapping those functions in ``visgail.gail`` / ``visgail.trpo_loop``
+(``value_step``), by wrapping those functions in ``visgail.learn.gail`` / ``visgail.learn.trpo_loop``
 for the duration of the run; the wrappers record wall time, this process's CPU time and,
 in a second pass, FLOPs.
 
@@ -59,10 +59,10 @@ from torch.utils.flop_counter import FlopCounterMode
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
-import visgail.gail as gail_mod  # noqa: E402
-import visgail.trpo_loop as loop_mod  # noqa: E402
-from visgail.datasets import generate_dataset  # noqa: E402
-from visgail.gail import GAILConfig, build_models, gail_iteration, make_env  # noqa: E402
+import visgail.learn.gail as gail_mod  # noqa: E402
+import visgail.learn.trpo_loop as loop_mod  # noqa: E402
+from visgail.env.datasets import generate_dataset  # noqa: E402
+from visgail.learn.gail import GAILConfig, build_models, gail_iteration, make_env  # noqa: E402
 
 DEFAULT_OUT = HERE / "results" / "train.json"
 TARGET_RATIO = 2.0

@@ -2,9 +2,9 @@
 headless Chromium).
 
 ``lab_copy(tmp)`` copies ``notebooks/`` into ``tmp/notebooks`` and points each copied
-notebook's ``parameters`` cell at quick mode and ``tmp/out`` (so neither autosave nor the
+notebook's ``parameters`` cell (and its py:percent twin) at quick mode and ``tmp/out`` (so neither autosave nor the
 notebook itself writes into the repository); ``start_lab(root, tmp)`` starts
-``jupyter lab`` from the project's venv on ``127.0.0.1``, a free port and a random token,
+JupyterLab through ``tools/lab.py`` (``make lab``'s command) on ``127.0.0.1``, a free port and a random token,
 with every Jupyter config, data, runtime, settings and workspace folder inside ``tmp``;
 ``LabServer.stop()`` shuts it down (kernels first) and kills what is left by PID.
 
@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import psutil
+from notebook_checks import twin_text
 
 from visgail import paths
 
@@ -39,8 +40,8 @@ CHROMIUM_ARGS: tuple[str, ...] = (
     "--disable-sync", "--no-first-run", "--disable-quic", "--disable-dev-shm-usage",
 )
 """RECIPES: without the background-networking flags Chromium keeps trying hosts it cannot reach."""
-JUPYTER: Path = Path(sys.executable).with_name("jupyter")
-"""The venv's ``jupyter`` (next to the interpreter running the tests)."""
+LAB: Path = paths.ROOT / "tools" / "lab.py"
+"""What ``make lab`` runs."""
 NOTIFICATION_PLUGIN = "@jupyterlab/apputils-extension:notification"
 NOTIFICATION_SETTINGS: dict[str, object] = {"fetchNews": "false", "checkForUpdates": False}
 """RECIPES: stops the news pop-up covering the page."""
@@ -81,6 +82,8 @@ def lab_copy(tmp: Path) -> tuple[Path, Path]:
             raise ValueError(f"{path.name}: need a 'parameters' cell that assigns output_dir, got {source!r}")
         cells[0]["source"] = set_parameters(source, values)
         path.write_text(json.dumps(nb, indent=1, ensure_ascii=False) + "\n", encoding="utf-8")
+        # keep the jupytext pair in sync: JupyterLab refuses a notebook newer than a differing twin
+        path.with_suffix(".py").write_text(twin_text(path), encoding="utf-8")
     return root, out
 
 
@@ -101,7 +104,8 @@ def jupyter_env(tmp: Path) -> dict[str, str]:
     settings = dirs["JUPYTERLAB_SETTINGS_DIR"] / package / f"{plugin}.jupyterlab-settings"
     settings.parent.mkdir(parents=True, exist_ok=True)
     settings.write_text(json.dumps(NOTIFICATION_SETTINGS), encoding="utf-8")
-    env = {**os.environ, **{k: str(v) for k, v in dirs.items()}}
+    env = {k: v for k, v in os.environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}  # headless, as here
+    env.update({k: str(v) for k, v in dirs.items()})
     env.update(MPLBACKEND="Agg", PYTHONHASHSEED="0")
     return env
 
@@ -181,16 +185,12 @@ class LabServer:
 
 
 def start_lab(root: Path, tmp: Path, timeout: float = 60.0) -> LabServer:
-    """Start ``jupyter lab`` serving ``root`` (RECIPES' command line, with
-    ``expose_app_in_browser`` so a test can reach ``window.jupyterapp``) and wait until it
-    answers. The caller must ``stop()`` it."""
+    """Start JupyterLab serving ``root`` the way ``make lab`` does (``tools/lab.py``), with
+    ``--expose-app`` so a test can reach ``window.jupyterapp``, and wait until it answers.
+    The caller must ``stop()`` it."""
     port, token, log = free_port(), secrets.token_hex(16), tmp / "jupyter-lab.log"
-    cmd = [
-        str(JUPYTER), "lab", "--no-browser", "--ip", "127.0.0.1", "--port", str(port), "--port-retries", "0",
-        f"--IdentityProvider.token={token}", "--allow-root", f"--ServerApp.root_dir={root}",
-        "--LabApp.expose_app_in_browser=True", "--ServerApp.terminals_enabled=False",
-        "--LabApp.check_for_updates_class=jupyterlab.handlers.announcements.NeverCheckForUpdate",
-    ]
+    cmd = [sys.executable, str(LAB), "--root-dir", str(root), "--port", str(port), "--token", token, "--expose-app",
+           "--", "--ServerApp.terminals_enabled=False"]
     with open(log, "wb") as f:
         process = subprocess.Popen(cmd, cwd=root, env=jupyter_env(tmp), stdout=f, stderr=subprocess.STDOUT,
                                    stdin=subprocess.DEVNULL)

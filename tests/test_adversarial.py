@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import torch
 
-from visgail import adversarial as adv
-from visgail.nets import Discriminator, FlatEncoder, ImageEncoder
+from visgail.learn import adversarial as adv
+from visgail.learn.nets import Discriminator, FlatEncoder, ImageEncoder
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.airl import (
+from visgail.learn.airl import (
     AIRLConfig,
     AIRLDiscriminator,
     Transitions,
@@ -14,8 +14,8 @@ from visgail.airl import (
     policy_log_probs,
     train_airl,
 )
-from visgail.datasets import DatasetMeta, ExpertDataset
-from visgail.nets import FlatEncoder, Policy
+from visgail.env.datasets import DatasetMeta, ExpertDataset
+from visgail.learn.nets import FlatEncoder, Policy
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 

@@ -1,6 +1,6 @@
 import numpy as np
 
-from visgail.analysis import action_field, layout_with_agent_everywhere
+from visgail.studies.action_field import action_field, layout_with_agent_everywhere
 
 
 def toward_goal(obs):

@@ -5,11 +5,11 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
-from visgail.datasets import generate_dataset
-from visgail.evaluate import evaluate, random_policy, torch_policy
-from visgail.keypoints import CellKeypointEncoder
-from visgail.nets import ImageEncoder, ManyHotEncoder, Policy
+from visgail.learn.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
+from visgail.env.datasets import generate_dataset
+from visgail.learn.evaluate import evaluate, random_policy, torch_policy
+from visgail.learn.keypoints import CellKeypointEncoder
+from visgail.learn.nets import ImageEncoder, ManyHotEncoder, Policy
 
 
 def test_bc_on_image_expert_data_beats_the_random_agent():
@@ -31,7 +31,7 @@ def test_bc_on_image_expert_data_beats_the_random_agent():
 def test_bc_on_100_random_layout_image_demos_beats_the_random_agent():
     """Issue 3's claim on fully random Game 1 layouts, 100 image trajectories. The paper's
     CNN does not get there (notebook 05 and the report: about 280 steps); the cell-keypoint
-    encoder (``visgail.keypoints``, beyond the paper) does, because it reads positions."""
+    encoder (``visgail.learn.keypoints``, beyond the paper) does, because it reads positions."""
     data = generate_dataset(1, 100, obs_type="image", action_type="discrete", seed=0)
     torch.manual_seed(0)
     policy = Policy(CellKeypointEncoder(keypoints=8, hidden=32), discrete=True)

@@ -1,6 +1,9 @@
 """Notebook 01 in a real JupyterLab, in headless Chromium: run every cell, then step the
 rollout viewer with the keyboard and the Play button, and check that the kernel redraws
 the frame and the caption in the page (RECIPES: a real browser; ipywidgets viewer).
+Then save it as a user would: jupytext writes its py:percent twin beside it, and once
+stripped (``make strip``'s nbstripout) the pair passes the committed-notebook checks.
+JupyterLab is started by ``tools/lab.py``, the command ``make lab`` runs.
 
 The server runs on 127.0.0.1 with a random port and token, on a temporary copy of
 ``notebooks/`` whose ``parameters`` cell is set to quick mode and a temporary
@@ -21,6 +24,7 @@ from pathlib import Path
 
 import pytest
 from browser_support import CHROMIUM, CHROMIUM_ARGS, LabServer, lab_copy, start_lab
+from notebook_checks import clean_problems, strip, twin_problems
 from playwright.sync_api import Locator, Page, sync_playwright
 from playwright.sync_api import TimeoutError as PlaywrightTimeoutError
 
@@ -85,15 +89,15 @@ PIXELS = """async (img) => {
 
 
 @pytest.fixture(scope="module")
-def lab(tmp_path_factory) -> Iterator[tuple[LabServer, Path]]:
-    """JupyterLab on a quick-mode copy of the notebooks; yields ``(server, output_dir)``."""
+def lab(tmp_path_factory) -> Iterator[tuple[LabServer, Path, Path]]:
+    """JupyterLab on a quick-mode copy of the notebooks; yields ``(server, output_dir, root)``."""
     if not CHROMIUM.is_file():
         pytest.fail(f"{CHROMIUM} is missing: run `bash tools/install_chromium.sh` (the browser test never skips)")
     tmp = tmp_path_factory.mktemp("lab")
     root, out = lab_copy(tmp)
     server = start_lab(root, tmp)
     try:
-        yield server, out
+        yield server, out, root
     finally:
         server.stop()
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
@@ -194,10 +198,35 @@ def step_viewer(page: Page) -> int:
     return last
 
 
+SAVE = """async () => {
+    await window.jupyterapp.commands.execute("docmanager:save");
+    return window.visgailPanel.context.model.dirty;
+}"""
+
+
+def save_and_check_pair(page: Page, root: Path) -> None:
+    """Save the notebook from the page; check that jupytext wrote the twin and that,
+    stripped, the saved pair passes ``notebook_checks``."""
+    notebook, twin = root / f"{NAME}.ipynb", root / f"{NAME}.py"
+    assert twin_problems(notebook) == [], "lab_copy should leave each pair in sync"
+    twin_before = twin.stat().st_mtime_ns
+    assert page.evaluate(SAVE) is False, "the notebook is still dirty after docmanager:save"
+    page.wait_for_function("() => !window.visgailPanel.context.model.dirty", timeout=STEP_TIMEOUT_MS)
+    assert twin.stat().st_mtime_ns != twin_before, "saving in JupyterLab did not write the py:percent twin"
+    saved = json.loads(notebook.read_text())
+    assert any(c.get("outputs") for c in saved["cells"]), "the saved notebook should hold the run's outputs"
+    assert clean_problems(notebook), "outputs should fail the clean check before stripping"
+    assert "quick = True" in twin.read_text(), "the twin does not hold the saved parameters"
+    strip(notebook)
+    assert clean_problems(notebook) == [], clean_problems(notebook)
+    assert twin_problems(notebook) == [], twin_problems(notebook)
+
+
 @pytest.mark.timeout(300)
 def test_notebook_01_runs_in_jupyterlab_and_the_viewer_steps(lab):
-    server, out = lab
+    server, out, root = lab
     before = committed_state()
+    assert f"token={server.token}" in server.log_tail(200), "tools/lab.py did not print the URL with its token"
     with sync_playwright() as p:
         browser = p.chromium.launch(executable_path=str(CHROMIUM), headless=True, args=list(CHROMIUM_ARGS))
         try:
@@ -207,6 +236,7 @@ def test_notebook_01_runs_in_jupyterlab_and_the_viewer_steps(lab):
                 last = step_viewer(page)
                 errors = page.evaluate(ERRORS)
                 assert not errors, "error output after stepping the viewer:\n" + "\n".join(errors)
+                save_and_check_pair(page, root)
         finally:
             browser.close()
     result = json.loads((out / "results" / f"{NAME}.json").read_text())

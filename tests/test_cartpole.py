@@ -7,7 +7,7 @@ import time
 import numpy as np
 import pytest
 
-from visgail.cartpole import (
+from visgail.learn.cartpole import (
     MAX_RETURN,
     CartPoleExpert,
     cartpole_demonstrations,
@@ -16,7 +16,7 @@ from visgail.cartpole import (
     run_episodes,
     train_cartpole_gail,
 )
-from visgail.evaluate import torch_policy
+from visgail.learn.evaluate import torch_policy
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 

@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 import torch
 
-from visgail import checkpoint as ck
-from visgail.adversarial import GANConfig, WGANConfig
-from visgail.bc import BCConfig
-from visgail.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from visgail.nets import FlatEncoder, Policy
+from visgail.learn import checkpoint as ck
+from visgail.learn.adversarial import GANConfig, WGANConfig
+from visgail.learn.bc import BCConfig
+from visgail.learn.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from visgail.learn.nets import FlatEncoder, Policy
 
 
 @dataclass(frozen=True)

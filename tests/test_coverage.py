@@ -7,8 +7,16 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.coverage import (COVERAGE_BUDGETS, VARIANTS, coverage_reference, field_from_dict, field_to_dict,
-                              jsonable, load_target_policy, run_coverage_variant, run_target_agent)
+from visgail.studies.coverage import (
+    COVERAGE_BUDGETS,
+    VARIANTS,
+    coverage_reference,
+    field_from_dict,
+    field_to_dict,
+    run_coverage_variant,
+)
+from visgail.studies.results import jsonable
+from visgail.studies.target_agent import load_target_policy, run_target_agent
 
 torch.set_num_threads(1)
 
@@ -51,8 +59,9 @@ def test_field_dict_round_trips_and_plots(runs):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from visgail.analysis import action_field
-    from visgail.plots_policy import field_cosines, plot_action_field
+    from visgail.studies.action_field import action_field
+    from visgail.studies.action_field import field_cosines
+    from visgail.plots.policy import plot_action_field
 
     d = runs["dagger"]["field"]
     f = field_from_dict(json.loads(json.dumps(d)))
@@ -89,7 +98,7 @@ def test_coverage_reference_is_json_ready():
 def test_target_agent_quick(tmp_path):
     from dataclasses import replace
 
-    from visgail.coverage import TARGET_BUDGETS
+    from visgail.studies.target_agent import TARGET_BUDGETS
 
     quick = replace(TARGET_BUDGETS["quick"], eval_mode="validated")
     r = run_target_agent(0, action_type="discrete", budget=quick, data_dir=str(tmp_path), save_dir=str(tmp_path))
@@ -106,8 +115,8 @@ def test_target_agent_quick(tmp_path):
 
 
 def _world(static=None, agent=None):
-    from visgail.games import get_game
-    from visgail.world import World
+    from visgail.env.games import get_game
+    from visgail.env.world import World
 
     w = World(get_game(1), 3, continuous=True)
     w.rngs = [np.random.default_rng(i) for i in range(3)]
@@ -130,8 +139,8 @@ def test_grid_symmetries_are_exact_in_the_renderer():
 def test_dihedral_augment_transforms_labels_with_the_layout():
     """Noiseless continuous demos towards Goal0 at (5, 5): in every copy the action is the
     expert's heading towards the transformed goal from the transformed position."""
-    from visgail.coverage import dihedral_augment
-    from visgail.datasets import generate_dataset
+    from visgail.learn.augment import dihedral_augment
+    from visgail.env.datasets import generate_dataset
 
     d = generate_dataset(1, 6, obs_type="image", action_type="continuous", seed=0, goal_pos=(5, 5), noise_std=0.0)
     a = dihedral_augment(d)

@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.bc import BCConfig, train_bc
-from visgail.dagger import DAggerConfig, collect_labelled, concat_datasets, train_dagger
-from visgail.datasets import generate_dataset
-from visgail.evaluate import evaluate, torch_policy
-from visgail.keypoints import CellKeypointEncoder
-from visgail.nets import Policy
+from visgail.learn.bc import BCConfig, train_bc
+from visgail.learn.dagger import DAggerConfig, collect_labelled, concat_datasets, train_dagger
+from visgail.env.datasets import generate_dataset
+from visgail.learn.evaluate import evaluate, torch_policy
+from visgail.learn.keypoints import CellKeypointEncoder
+from visgail.learn.nets import Policy
 
 torch.set_num_threads(1)
 GOAL = (5, 5)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from visgail.datasets import DatasetError, expert_dataset, generate_dataset, load_dataset, save_dataset
+from visgail.env.datasets import DatasetError, expert_dataset, generate_dataset, load_dataset, save_dataset
 
 
 @pytest.fixture(scope="module")
@@ -102,7 +102,7 @@ def test_bad_arguments():
 
 
 def test_positions_match_the_manyhot_agent_channel():
-    from visgail.analysis import visited_cells
+    from visgail.studies.action_field import visited_cells
 
     ds = generate_dataset(1, 30, obs_type="manyhot", action_type="discrete", seed=2)
     counts = visited_cells(ds)

@@ -1,5 +1,5 @@
-"""Embeddings of expert vs policy states (``visgail.embeddings``) and the training-curve
-plots (``visgail.plots_training``), on tiny inputs that can be checked by hand."""
+"""Embeddings of expert vs policy states (``visgail.studies.embeddings``) and the training-curve
+plots (``visgail.plots.training``), on tiny inputs that can be checked by hand."""
 
 from __future__ import annotations
 
@@ -10,8 +10,8 @@ import pytest
 import torch
 from matplotlib.axes import Axes
 
-from visgail.datasets import generate_dataset
-from visgail.embeddings import (
+from visgail.env.datasets import generate_dataset
+from visgail.studies.embeddings import (
     EXPERT,
     POLICY,
     embedding_map,
@@ -21,9 +21,9 @@ from visgail.embeddings import (
     policy_states,
     tsne_2d,
 )
-from visgail.gail import GAILConfig, build_policy
-from visgail.nets import FlatEncoder, ImageEncoder, ManyHotEncoder
-from visgail.plots_training import (
+from visgail.learn.gail import GAILConfig, build_policy
+from visgail.learn.nets import FlatEncoder, ImageEncoder, ManyHotEncoder
+from visgail.plots.training import (
     goals_per_layout,
     metric_series,
     moving_average,

@@ -7,7 +7,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import visgail
-from visgail.constants import GRID_SIZE, IMAGE_SIZE
+from visgail.env.constants import GRID_SIZE, IMAGE_SIZE
 
 COMBOS = [(n, o, a) for n in visgail.GAMES for o in ("image", "manyhot") for a in ("continuous", "discrete")]
 

@@ -6,8 +6,8 @@ import pytest
 import torch
 
 import visgail
-from visgail.evaluate import EnvPolicy, EvalResult, evaluate, expert_policy, random_policy, torch_policy
-from visgail.nets import ImageEncoder, ManyHotEncoder, Policy
+from visgail.learn.evaluate import EnvPolicy, EvalResult, evaluate, expert_policy, random_policy, torch_policy
+from visgail.learn.nets import ImageEncoder, ManyHotEncoder, Policy
 
 
 def test_expert_solves_every_layout_much_faster_than_random():

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import visgail
-from visgail.expert import DEFAULT_NOISE_STD, Expert, find_world
+from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world
 
 N_LAYOUTS = 1000
 

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.absorbing import absorbing_value, add_absorbing_bonus, with_absorbing
-from visgail.adversarial import WGANConfig
-from visgail.airl import AIRLConfig
-from visgail.checkpoint import CheckpointError, save_checkpoint
-from visgail.datasets import generate_dataset
-from visgail.gail import GAILConfig, load_gail_policy, train_gail
-from visgail.rollout import RolloutBatch
-from visgail.trpo import gae
+from visgail.learn.absorbing import absorbing_value, add_absorbing_bonus, with_absorbing
+from visgail.learn.adversarial import WGANConfig
+from visgail.learn.airl import AIRLConfig
+from visgail.learn.checkpoint import CheckpointError, save_checkpoint
+from visgail.env.datasets import generate_dataset
+from visgail.learn.gail import GAILConfig, load_gail_policy, train_gail
+from visgail.learn.rollout import RolloutBatch
+from visgail.learn.trpo import gae
 
 TINY = GAILConfig(
     iterations=4, num_envs=2, n_steps=6, max_steps=20, checkpoint_every=2,
@@ -93,7 +93,7 @@ def test_bad_config_and_mismatched_expert(expert, tmp_path):
 
 def test_clipped_actions_reach_the_discriminator(expert, tmp_path):
     """Policy pairs are scored with the env-clipped action, as the expert's are."""
-    from visgail.gail import _env_actions
+    from visgail.learn.gail import _env_actions
 
     a = _env_actions(np.array([[3.0, -2.0], [0.5, 0.1]]), discrete=False)
     assert np.array_equal(a, np.array([[1.0, -1.0], [0.5, 0.1]], dtype=np.float32))
@@ -146,7 +146,7 @@ def test_checkpoint_from_before_the_new_fields_still_resumes(near_expert, tmp_pa
 
 
 def test_absorbing_samples_are_added_once_per_successful_end(near_expert, tmp_path, monkeypatch):
-    import visgail.gail as gail
+    import visgail.learn.gail as gail
 
     seen = []
     real = gail.train_discriminator
@@ -240,8 +240,8 @@ def test_new_options_are_validated():
 
 
 def test_absorbing_state_gets_the_zero_representation_and_no_encoder_gradient():
-    from visgail.absorbing import AbsorbingFeatures
-    from visgail.nets import ImageEncoder
+    from visgail.learn.absorbing import AbsorbingFeatures
+    from visgail.learn.nets import ImageEncoder
 
     torch.manual_seed(0)
     enc = AbsorbingFeatures(ImageEncoder())
@@ -259,7 +259,7 @@ def test_absorbing_state_gets_the_zero_representation_and_no_encoder_gradient():
 
 
 def test_absorbing_wgan_critic_leaves_an_unclipped_shared_encoder_to_trpo(near_expert):
-    from visgail.gail import build_models
+    from visgail.learn.gail import build_models
 
     assert build_models(ABSORBING, (53, 53, 3), seed=0).disc.encoder.detach
     clipped = dataclasses.replace(ABSORBING, clip_shared_encoder=True)
@@ -267,7 +267,7 @@ def test_absorbing_wgan_critic_leaves_an_unclipped_shared_encoder_to_trpo(near_e
 
 
 def test_disc_trains_encoder_false_leaves_the_shared_encoder_to_trpo(near_expert):
-    from visgail.gail import build_models
+    from visgail.learn.gail import build_models
 
     for config in (dataclasses.replace(NEAR, disc_trains_encoder=False),
                    dataclasses.replace(AIRL, disc_trains_encoder=False)):

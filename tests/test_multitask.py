@@ -1,4 +1,4 @@
-"""Multi-task keypoint BC (visgail.multitask): task vectors, errors, and a tiny run that
+"""Multi-task keypoint BC (visgail.studies.multitask): task vectors, errors, and a tiny run that
 beats the random agent."""
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ import pytest
 import torch
 
 import visgail
-from visgail.evaluate import evaluate, random_policy
-from visgail.expert import find_world
-from visgail.multitask import (
+from visgail.learn.evaluate import evaluate, random_policy
+from visgail.env.expert import find_world
+from visgail.studies.multitask import (
     ALL_GAMES,
     TASK_DIM,
     MultiTaskConfig,
@@ -68,7 +68,7 @@ def test_task_features_agree_with_mission_text():
 
 
 def test_progress_slot_follows_waypoints():
-    from visgail.constants import ACTION_DELTAS
+    from visgail.env.constants import ACTION_DELTAS
 
     _, w = _world(2, n=1)
     assert task_features(w)[0, 28:].tolist() == [1, 0, 0]
@@ -84,7 +84,7 @@ def test_replay_matches_dataset_and_progress(tmp_path, monkeypatch):
     images, task, actions = replay_dataset(2, 6, seed=0)
     assert images.shape[0] == task.shape[0] == actions.shape[0]
     # every Game 2 trajectory starts at progress 0, never goes back, and ends at 2
-    from visgail.datasets import expert_dataset
+    from visgail.env.datasets import expert_dataset
 
     starts = expert_dataset(2, 6, obs_type="image", action_type="discrete", seed=0).episode_starts
     prog = task[:, 28:].argmax(1)

@@ -18,8 +18,8 @@ from notebook_runner import assert_valid_png, run_notebook, stream_text
 from notebook_runner import committed_outputs as shared_committed_outputs
 
 import visgail
-from visgail.gallery import PAPER_GAME1_EXPERT_STEPS, episode_steps, evaluate_expert, sample_game, save_json
-from visgail.plotting import (
+from visgail.studies.gallery import PAPER_GAME1_EXPERT_STEPS, episode_steps, evaluate_expert, sample_game, save_json
+from visgail.plots.frames import (
     format_action,
     plot_frame,
     plot_game_gallery,

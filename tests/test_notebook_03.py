@@ -13,7 +13,7 @@ import torch
 from notebook_runner import assert_valid_png, run_notebook, stream_text
 from notebook_runner import committed_outputs as shared_committed_outputs
 
-from visgail.gail import load_gail_policy
+from visgail.learn.gail import load_gail_policy
 
 NAME = "03_image_model_training"
 FIGURES = ("03_training_curves.png", "03_tsne.png", "03_evaluation.png")

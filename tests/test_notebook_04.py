@@ -15,7 +15,7 @@ from notebook_runner import run_notebook
 from PIL import Image
 
 from visgail import paths
-from visgail.checkpoint import load_checkpoint
+from visgail.learn.checkpoint import load_checkpoint
 
 NAME = "04_generalization_quiver"
 FIGURES = ("04_expert_distribution.png", "04_quiver_bc.png", "04_quiver_infogail.png", "04_infogail_training.png")

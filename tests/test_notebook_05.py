@@ -13,7 +13,7 @@ from notebook_runner import run_notebook
 from PIL import Image
 from test_notebook_04 import committed_outputs, quick_04
 
-from visgail.evaluate import PAPER_STEPS
+from visgail.learn.evaluate import PAPER_STEPS
 
 NAME = "05_step_count_comparison"
 AGENTS = ("expert", "random", "bc", "infogail")

@@ -1,21 +1,14 @@
-"""Every notebook is committed clean: no outputs, no execution counts, no papermill
-leftovers, one ``parameters`` cell, and the ``python3`` kernelspec (imitation's
-``ci/clean_notebooks.py`` is the model; RECIPES: custom kernel names fail in papermill)."""
+"""Every notebook is committed clean (``notebook_checks.clean_problems``) and paired with
+its ``py:percent`` twin (``notebook_checks.twin_problems``); no twin lacks its notebook."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
+from notebook_checks import clean_problems, twin_problems
 
 from visgail import paths
 
 NOTEBOOKS = sorted(paths.NOTEBOOKS.glob("*.ipynb"))
-
-
-def load(path):
-    with open(path, encoding="utf-8") as f:
-        return json.load(f)
 
 
 def test_there_are_notebooks():
@@ -23,38 +16,42 @@ def test_there_are_notebooks():
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_no_outputs_or_execution_counts(path):
-    code = [c for c in load(path)["cells"] if c["cell_type"] == "code"]
-    dirty = [i for i, c in enumerate(code) if c.get("outputs") or c.get("execution_count") is not None]
-    assert not dirty, f"{path.name}: code cells {dirty} have outputs or execution counts (strip them)"
+def test_committed_clean(path):
+    problems = clean_problems(path)
+    assert not problems, "\n".join(problems)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_no_papermill_or_execution_metadata(path):
-    nb = load(path)
-    assert "papermill" not in nb["metadata"], f"{path.name}: notebook metadata holds a papermill record"
-    for i, cell in enumerate(nb["cells"]):
-        leftovers = {"papermill", "execution"} & set(cell.get("metadata", {}))
-        assert not leftovers, f"{path.name}: cell {i} metadata holds {sorted(leftovers)}"
-        assert "injected-parameters" not in cell.get("metadata", {}).get("tags", []), (
-            f"{path.name}: cell {i} is a papermill injected-parameters cell (an executed copy was saved)"
-        )
+def test_py_percent_twin_in_sync(path):
+    problems = twin_problems(path)
+    assert not problems, "\n".join(problems)
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_one_parameters_cell_of_literals(path):
-    cells = load(path)["cells"]
-    tagged = [c for c in cells if "parameters" in c.get("metadata", {}).get("tags", [])]
-    assert len(tagged) == 1, f"{path.name}: {len(tagged)} cells tagged 'parameters', need exactly one"
-    assert tagged[0]["cell_type"] == "code", f"{path.name}: the 'parameters' cell must be a code cell"
-    source = "".join(tagged[0]["source"])
-    assignments = [line for line in source.splitlines() if line.strip() and not line.lstrip().startswith("#")]
-    assert assignments and all("=" in line for line in assignments), (
-        f"{path.name}: the 'parameters' cell should hold only 'name = literal' lines, got:\n{source}"
-    )
+def test_every_twin_has_its_notebook():
+    orphans = [p.name for p in paths.NOTEBOOKS.glob("*.py") if not p.with_suffix(".ipynb").is_file()]
+    assert not orphans, f"py:percent twins without a notebook: {orphans}"
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
-def test_kernelspec_is_python3(path):
-    spec = load(path)["metadata"].get("kernelspec", {})
-    assert spec.get("name") == "python3", f"{path.name}: kernelspec name is {spec.get('name')!r}, need 'python3'"
+def test_a_changed_twin_is_caught(tmp_path):
+    nb = NOTEBOOKS[0]
+    (tmp_path / nb.name).write_bytes(nb.read_bytes())
+    twin = tmp_path / nb.with_suffix(".py").name
+    twin.write_text(nb.with_suffix(".py").read_text() + "\n# %%\nx = 1\n")
+    assert twin_problems(tmp_path / nb.name) and not twin_problems(nb)
+
+
+def test_outputs_are_caught_and_stripped(tmp_path):
+    import json
+
+    from notebook_checks import strip
+
+    nb = json.loads(NOTEBOOKS[0].read_text())
+    code = next(c for c in nb["cells"] if c["cell_type"] == "code")
+    code["execution_count"] = 3
+    code["outputs"] = [{"output_type": "stream", "name": "stdout", "text": ["hi\n"]}]
+    code["metadata"]["execution"] = {"iopub.status.busy": "2026-12-15T00:00:00Z"}
+    path = tmp_path / NOTEBOOKS[0].name
+    path.write_text(json.dumps(nb, indent=1))
+    assert len(clean_problems(path)) == 2
+    strip(path)
+    assert clean_problems(path) == []

@@ -10,9 +10,9 @@ import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 from matplotlib.container import BarContainer, ErrorbarContainer  # noqa: E402
 
-from visgail.plots_beyond import OKABE_ITO, plot_ci_bars, plot_per_game, plot_probe_r2, plot_rounds  # noqa: E402
-from visgail.plotting import save_figure  # noqa: E402
-from visgail.stats import ci_table  # noqa: E402
+from visgail.plots.beyond import OKABE_ITO, plot_ci_bars, plot_per_game, plot_probe_r2, plot_rounds  # noqa: E402
+from visgail.plots.frames import save_figure  # noqa: E402
+from visgail.studies.stats import ci_table  # noqa: E402
 
 
 def _bars(ax):

@@ -1,4 +1,4 @@
-"""visgail.plots_policy: the numbers behind Figs. 5-7 on cases checkable by hand, and
+"""visgail.plots.policy: the numbers behind Figs. 5-7 on cases checkable by hand, and
 plot functions that draw what they say without touching global state."""
 
 from __future__ import annotations
@@ -8,9 +8,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from visgail.analysis import action_field
-from visgail.datasets import generate_dataset
-from visgail.plots_policy import (
+from visgail.studies.action_field import action_field
+from visgail.env.datasets import generate_dataset
+from visgail.studies.action_field import (
     REGIONS,
     agreement,
     angle_gap,
@@ -20,6 +20,10 @@ from visgail.plots_policy import (
     field_agreement,
     field_cosines,
     mean_actions_per_cell,
+    region_of,
+    visited_mask,
+)
+from visgail.plots.policy import (
     moving_average,
     plot_action_field,
     plot_action_vs_bearing,
@@ -27,8 +31,6 @@ from visgail.plots_policy import (
     plot_expert_coverage,
     plot_gail_history,
     plot_step_distributions,
-    region_of,
-    visited_mask,
 )
 
 
@@ -103,7 +105,7 @@ def test_agreement_by_hand():
 
 
 def test_field_agreement_separates_a_good_policy_from_a_bad_one(demos):
-    from visgail.analysis import visited_cells
+    from visgail.studies.action_field import visited_cells
 
     visited = visited_cells(demos)
     good = field_agreement(toward_goal, visited, [0, 1], obs_type="manyhot")

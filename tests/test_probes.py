@@ -9,11 +9,11 @@ import torch
 from sklearn.linear_model import Ridge
 from sklearn.model_selection import GroupKFold
 
-from visgail.constants import Obj
-from visgail.datasets import expert_dataset
-from visgail.gail import GAILConfig, train_gail
-from visgail.nets import ManyHotEncoder
-from visgail.probes import (ALPHAS, ProbeBudget, cv_alphas, encoder_features, linear_probe, probe_data,
+from visgail.env.constants import Obj
+from visgail.env.datasets import expert_dataset
+from visgail.learn.gail import GAILConfig, train_gail
+from visgail.learn.nets import ManyHotEncoder
+from visgail.studies.probes import (ALPHAS, ProbeBudget, cv_alphas, encoder_features, linear_probe, probe_data,
                             probe_encoder, probe_features, probe_gail_run, run_probes)
 
 

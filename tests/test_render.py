@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 
 import visgail
-from visgail.constants import BACKGROUND, COLOURS, IMAGE_SIZE, Obj
-from visgail.expert import find_world
-from visgail.render import render_static
+from visgail.env.constants import BACKGROUND, COLOURS, IMAGE_SIZE, Obj
+from visgail.env.expert import find_world
+from visgail.env.render import render_static
 
 
 def cells_with_colour(frame, colour, scale=1):
@@ -80,7 +80,7 @@ def test_incremental_frames_equal_a_fresh_render():
     venv.reset(seed=1)
     world = find_world(venv)
     rng = np.random.default_rng(1)
-    from visgail.render import draw_agents
+    from visgail.env.render import draw_agents
 
     for _ in range(15):
         frames, *_ = venv.step(rng.uniform(-1, 1, size=(32, 2)))

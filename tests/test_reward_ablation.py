@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from visgail.reward_ablation import BUDGETS, VARIANTS, run_reward_variant, summarise, variant_config
+from visgail.studies.reward_ablation import BUDGETS, VARIANTS, run_reward_variant, summarise, variant_config
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 

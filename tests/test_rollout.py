@@ -4,9 +4,9 @@ import pytest
 import torch
 
 import visgail
-from visgail.nets import FlatEncoder, ImageEncoder, Policy
-from visgail.rollout import RolloutBatch, batch_values, collect_rollout, start_rollout
-from visgail.trpo_loop import make_sync_vec
+from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy
+from visgail.learn.rollout import RolloutBatch, batch_values, collect_rollout, start_rollout
+from visgail.learn.trpo_loop import make_sync_vec
 
 MAX_STEPS = 12
 
@@ -159,7 +159,7 @@ def test_rollout_refuses_next_step_autoreset():
 
 
 def test_transition_next_obs_is_the_true_next_state(maze_batches):
-    from visgail.rollout import transition_next_obs
+    from visgail.learn.rollout import transition_next_obs
 
     _, first, second, _ = maze_batches
     for batch, after in ((first, second.obs[0]), (second, None)):

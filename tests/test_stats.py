@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-import visgail.stats as stats
-from visgail.stats import bootstrap_ci, ci_table, format_ci, summarise
+import visgail.studies.stats as stats
+from visgail.studies.stats import bootstrap_ci, ci_table, format_ci, summarise
 
 
 def test_interval_contains_the_mean_and_is_reproducible():

@@ -1,4 +1,4 @@
-"""visgail.sweep: results in job order, equal across worker counts, cached and resumed."""
+"""visgail.studies.sweep: results in job order, equal across worker counts, cached and resumed."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from visgail.sweep import job_key, run_sweep
+from visgail.studies.sweep import job_key, run_sweep
 
 CALLS: list[int] = []
 

@@ -6,20 +6,16 @@ import torch
 from torch import nn
 from torch.distributions import Categorical, Independent, Normal, kl_divergence
 
-from visgail.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
-from visgail.trpo import (
-    TRPOConfig,
+from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
+from visgail.learn.natural_gradient import (
     conjugate_gradient,
     fisher_vector_product,
-    gae,
     get_flat_params,
-    line_search,
     set_flat_params,
     trainable,
-    trpo_step,
-    value_step,
 )
-from visgail.trpo_loop import train_trpo
+from visgail.learn.trpo import TRPOConfig, gae, line_search, trpo_step, value_step
+from visgail.learn.trpo_loop import train_trpo
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 

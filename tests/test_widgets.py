@@ -14,10 +14,10 @@ from ipywidgets.widgets.widget_link import Link
 from PIL import Image
 
 import visgail
-from visgail.constants import COLOURS, IMAGE_SIZE, Obj
-from visgail.plotting import format_action, to_pixels
-from visgail.widgets import RolloutViewer, png_bytes, record_rollout, rollout_viewer
-from visgail.world import cell_of
+from visgail.env.constants import COLOURS, IMAGE_SIZE, Obj
+from visgail.plots.frames import format_action, to_pixels
+from visgail.plots.widgets import RolloutViewer, png_bytes, record_rollout, rollout_viewer
+from visgail.env.world import cell_of
 
 SCALE = 2
 

@@ -290,7 +290,7 @@ def section_05(rep: Report, res: dict) -> None:
 
 # -- beyond the paper (issue 5) ------------------------------------------------------------
 def ci(row: dict, digits: int = 2, percent: bool = False) -> str:
-    """``mean [lo, hi]`` of a ``visgail.stats`` row (``percent``: rates as %)."""
+    """``mean [lo, hi]`` of a ``visgail.studies.stats`` row (``percent``: rates as %)."""
     k = 100.0 if percent else 1.0
     unit = "%" if percent else ""
     return (f"{row['mean'] * k:.{digits}f}{unit} [{row['lo'] * k:.{digits}f}, {row['hi'] * k:.{digits}f}]"

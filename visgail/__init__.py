@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import gymnasium as gym
 
-from visgail.constants import Action, Obj
-from visgail.expert import Expert
-from visgail.games import GAME_CLASSES, get_game
+from visgail.env.constants import Action, Obj
+from visgail.env.expert import Expert
+from visgail.env.games import GAME_CLASSES, get_game
 
 GAMES: dict[int, str] = {n: f"visgail/{cls.name}-v0" for n, cls in GAME_CLASSES.items()}
 """Ordered mapping from the paper's game number to its gymnasium id."""
@@ -20,8 +20,8 @@ for _n, _id in GAMES.items():
     if _id not in gym.registry:
         gym.register(
             id=_id,
-            entry_point="visgail.envs:MazeEnv",
-            vector_entry_point="visgail.envs:MazeVectorEnv",
+            entry_point="visgail.env.maze_env:MazeEnv",
+            vector_entry_point="visgail.env.maze_env:MazeVectorEnv",
             kwargs={"game": _n},
         )
 

@@ -1,11 +1,29 @@
-"""Every path the project writes to, from one place (never the current directory)."""
+"""Every path the project writes to, from one place.
+
+The root is, in this order: ``$VISGAIL_ROOT`` when it is set; the checkout this package
+lives in (``pip install -e .``, or the source tree on ``sys.path``); otherwise, for a copy
+installed by ``pip install .`` into site-packages, the working directory at import time
+(an installed package has no repository of its own to write into).
+"""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-ROOT: Path = Path(__file__).resolve().parent.parent
-"""The repository root."""
+
+def find_root(env: dict[str, str] | os._Environ = os.environ, package_dir: Path | None = None) -> Path:
+    """The project root by the rule in this module's docstring."""
+    if env.get("VISGAIL_ROOT"):
+        return Path(env["VISGAIL_ROOT"]).expanduser().resolve()
+    checkout = (package_dir or Path(__file__).resolve().parent).parent
+    if (checkout / "pyproject.toml").is_file() and (checkout / "notebooks").is_dir():
+        return checkout
+    return Path.cwd().resolve()
+
+
+ROOT: Path = find_root()
+"""The repository root (or ``$VISGAIL_ROOT``, or the working directory of an installed copy)."""
 NOTEBOOKS: Path = ROOT / "notebooks"
 FIGURES: Path = ROOT / "figures"
 RESULTS: Path = ROOT / "results"

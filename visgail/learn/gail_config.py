@@ -1,0 +1,197 @@
+"""A GAIL run's configuration and the networks it builds (Sections 3.2-3.3, Fig. 2).
+
+``GAILConfig`` holds every setting of ``visgail.learn.gail.train_gail`` with the paper's
+model as defaults; ``build_models`` turns it into the policy, value baseline and
+discriminator (sharing the encoder as Fig. 2 does) with their optimizers, and
+``make_env`` into the policy's batched env.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import torch
+
+from visgail.learn.adversarial import (
+    REWARD_KINDS,
+    GANConfig,
+    WGANConfig,
+    discriminator_optimizer,
+)
+from visgail.learn.absorbing import (
+    AbsorbingFeatures,
+)
+from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
+from visgail.env.constants import MAX_STEPS
+from visgail.env.datasets import ExpertDataset
+from visgail.learn.nets import Discriminator, Policy, ValueNet, make_encoder
+from visgail.learn.trpo import TRPOConfig
+
+DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan", "airl")
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    """A GAIL run. Defaults are the paper's model: InfoGAIL's WGAN critic with a shared
+    image encoder (Fig. 2) on Game 1 with continuous control."""
+
+    game: int = 1
+    """The paper's game number (Section 3.1)."""
+    obs_type: str = "image"
+    """``"image"`` (Section 3.2) or ``"manyhot"`` (Section 4.1)."""
+    action_type: str = "continuous"
+    """``"continuous"`` or ``"discrete"`` (Section 3.4)."""
+    manyhot_layers: int = 1
+    """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1."""
+    discriminator: str = "wgan"
+    """``"wgan"`` (InfoGAIL's critic, the paper's choice), ``"gan"`` (original GAIL) or
+    ``"airl"`` (AIRL's ``f(s, s') - log pi`` discriminator, ``visgail.learn.airl``)."""
+    reward: str | None = None
+    """Reward form (``visgail.learn.adversarial.REWARD_KINDS``); None: the discriminator's default
+    (AIRL's reward is always ``f - log pi``: leave None)."""
+    absorbing: bool = False
+    """DAC absorbing states (``visgail.learn.absorbing``; GAN/WGAN only). With the WGAN critic
+    and a shared, unclipped encoder, the critic then stops training the encoder."""
+    shared_encoder: bool = True
+    """Policy and discriminator share the CNN and both losses update it (Fig. 2)."""
+    disc_trains_encoder: bool = True
+    """With ``shared_encoder``: the discriminator's loss trains the encoder too (Fig. 2).
+    False: only TRPO does (the discriminator reads it detached); forced False by
+    ``absorbing`` with an unclipped WGAN critic (``visgail.learn.absorbing``)."""
+    clip_shared_encoder: bool = False
+    """WGAN: also clip the shared encoder's weights (otherwise only the critic's head)."""
+    iterations: int = 150
+    """GAIL iterations (Section 4.2 trains for 150)."""
+    num_envs: int = 10
+    """Layouts rolled out per iteration (InfoGAIL collects 10 paths)."""
+    n_steps: int = 32
+    """Steps per layout per iteration (ours: CPU budget; InfoGAIL runs paths to 300)."""
+    max_steps: int = MAX_STEPS
+    """Episode cap."""
+    goal_pos: tuple[int, int] | None = None
+    """Fix Goal0 here in the policy's layouts (Section 4.2: (5, 5))."""
+    spawn_radius: float | None = None
+    """Spawn the policy within this radius of Goal0 (None: anywhere)."""
+    log_std_init: float = -0.5
+    """Initial log-std of the Gaussian policy."""
+    learn_log_std: bool = True
+    """Train the log-std (InfoGAIL instead fixes and schedules it)."""
+    trpo: TRPOConfig = field(default_factory=lambda: TRPOConfig(fvp_subsample=0.1))
+    """TRPO settings; Fisher products on a 10% subsample (openai/imitation ``optim.py``)."""
+    wgan: WGANConfig = field(default_factory=WGANConfig)
+    """The WGAN critic's settings (InfoGAIL)."""
+    gan: GANConfig = field(default_factory=GANConfig)
+    """The GAN discriminator's settings."""
+    airl: AIRLConfig = field(default_factory=AIRLConfig)
+    """The AIRL discriminator's settings."""
+    checkpoint_every: int = 10
+    """Iterations between checkpoints."""
+
+    def __post_init__(self) -> None:
+        if self.discriminator not in DISCRIMINATORS:
+            raise ValueError(f"unknown discriminator {self.discriminator!r}: choose one of {list(DISCRIMINATORS)}")
+        if self.discriminator == "airl":
+            if self.reward not in (None, "airl"):
+                raise ValueError(f"reward {self.reward!r} does not apply to discriminator 'airl' (its reward is "
+                                 "f - log pi): leave reward None")
+            if self.absorbing:
+                raise ValueError("absorbing=True is implemented for discriminator 'wgan' or 'gan', not 'airl'")
+        elif self.reward is not None and self.reward not in REWARD_KINDS:
+            raise ValueError(f"unknown reward {self.reward!r}: choose one of {list(REWARD_KINDS)} or None")
+        if not isinstance(self.absorbing, bool):
+            raise ValueError(f"absorbing must be True or False, got {self.absorbing!r}")
+        for name in ("iterations", "num_envs", "n_steps", "checkpoint_every"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+    @property
+    def reward_kind(self) -> str:
+        """The reward form in use (``"airl"`` for AIRL)."""
+        if self.discriminator == "airl":
+            return "airl"
+        return self.reward or (self.wgan.reward if self.discriminator == "wgan" else self.gan.reward)
+
+    @property
+    def disc_config(self) -> WGANConfig | GANConfig | AIRLConfig:
+        return {"wgan": self.wgan, "gan": self.gan, "airl": self.airl}[self.discriminator]
+
+
+@dataclass
+class GAILModels:
+    """The networks of a run and their optimizers (the policy's is TRPO, stateless)."""
+
+    policy: Policy
+    value: ValueNet
+    disc: Discriminator | AIRLDiscriminator
+    value_opt: torch.optim.Optimizer
+    disc_opt: torch.optim.Optimizer
+
+    def state(self) -> dict:
+        return {
+            "policy": self.policy.state_dict(),
+            "value": self.value.state_dict(),
+            "disc": self.disc.state_dict(),
+            "value_opt": self.value_opt.state_dict(),
+            "disc_opt": self.disc_opt.state_dict(),
+        }
+
+    def load(self, state: dict) -> None:
+        self.policy.load_state_dict(state["policy"])
+        self.value.load_state_dict(state["value"])
+        self.disc.load_state_dict(state["disc"])
+        self.value_opt.load_state_dict(state["value_opt"])
+        self.disc_opt.load_state_dict(state["disc_opt"])
+
+
+def make_env(config: GAILConfig, num_envs: int | None = None):
+    """The policy's batched env for ``config``."""
+    from visgail import GAMES
+
+    return gym.make_vec(
+        GAMES[config.game], num_envs=num_envs or config.num_envs, vectorization_mode="vector_entry_point",
+        obs_type=config.obs_type, action_type=config.action_type, max_steps=config.max_steps,
+        goal_pos=config.goal_pos, spawn_radius=config.spawn_radius,
+    )
+
+
+def build_policy(config: GAILConfig, obs_shape: tuple[int, ...], encoder: torch.nn.Module | None = None) -> Policy:
+    """The generator of Section 3.2 on a fresh encoder (or ``encoder``)."""
+    enc = encoder or make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
+    return Policy(enc, discrete=config.action_type == "discrete", log_std_init=config.log_std_init,
+                  learn_log_std=config.learn_log_std)
+
+
+def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -> GAILModels:
+    """Fresh networks, initialised from ``seed``."""
+    torch.manual_seed(seed)
+    policy = build_policy(config, obs_shape)
+    disc_enc = policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape,
+                                                                         config.manyhot_layers)
+    detach = config.shared_encoder and not config.disc_trains_encoder
+    if config.absorbing:
+        # DAC: s_abs reaches the critic as the zero representation, and a WGAN critic
+        # must not train an unclipped shared encoder (why: visgail.learn.absorbing)
+        detach |= config.discriminator == "wgan" and config.shared_encoder and not config.clip_shared_encoder
+        disc_enc = AbsorbingFeatures(disc_enc, detach=detach)
+    elif detach:
+        disc_enc = AbsorbingFeatures(disc_enc, detach=True)  # no zero frames here: a plain detach
+    if config.discriminator == "airl":
+        disc = AIRLDiscriminator(disc_enc, gamma=config.trpo.gamma)
+    else:
+        disc = Discriminator(disc_enc, discrete=policy.discrete)
+    value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
+    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr, fused=True)
+    if config.discriminator == "airl":
+        disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)
+    else:
+        disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
+    return GAILModels(policy, value, disc, value_opt, disc_opt)
+
+
+def check_expert(config: GAILConfig, expert: ExpertDataset) -> None:
+    m = expert.meta
+    for name in ("game", "obs_type", "action_type"):
+        if getattr(m, name) != getattr(config, name):
+            raise ValueError(f"expert data has {name}={getattr(m, name)!r} but the run has {getattr(config, name)!r}")

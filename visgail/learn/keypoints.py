@@ -1,0 +1,52 @@
+"""A cell-keypoint image encoder: beyond the paper (issue 5), not the paper's network.
+
+The paper's encoder (``visgail.learn.nets.ImageEncoder``) flattens a 12x12x64 feature map into
+9216 features, so what its fully connected layers learn about "the agent is at cell c"
+is learned separately for each c: from 100 demonstrations (about 500 frames) it cannot
+generalise to agent and goal cells it has not seen. This encoder builds in the two
+priors the task has:
+
+1. the world is a 10x10 grid: the frame is average-pooled to 10x10 (one bin per cell,
+   up to a pixel at the bin edges, since 53 is not a multiple of 10), and a per-cell MLP
+   (1x1 convolutions) turns each cell's mean colour into ``k`` scores; every frame gives
+   100 training examples of "what a cell holding X looks like";
+2. what matters is *where* things are: a softmax over the 100 cells of each score map
+   gives a distribution whose expected ``(x, y)`` is a keypoint (a spatial soft-argmax,
+   as in Levine et al. 2016's deep spatial autoencoders).
+
+``(B, 53, 53, 3)`` uint8 -> ``(x - 128) / 128`` -> AdaptiveAvgPool2d(10) -> Conv1x1(hidden)
+- LeakyReLU - Conv1x1(k) -> softmax over cells -> ``(B, 2k)`` keypoints in ``[-1, 1]``
+(first the ``k`` x coordinates, then the ``k`` y coordinates; ``y`` grows downwards).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from visgail.env.constants import GRID_SIZE
+
+
+class CellKeypointEncoder(nn.Module):
+    """``(B, H, W, 3)`` uint8 frames -> ``(B, 2 * keypoints)`` expected cell coordinates."""
+
+    def __init__(self, keypoints: int = 8, hidden: int = 32, grid: int = GRID_SIZE) -> None:
+        super().__init__()
+        if keypoints < 1 or hidden < 1:
+            raise ValueError(f"keypoints and hidden must be >= 1, got {keypoints!r} and {hidden!r}")
+        self.pool = nn.AdaptiveAvgPool2d(grid)
+        self.cell = nn.Sequential(nn.Conv2d(3, hidden, 1), nn.LeakyReLU(), nn.Conv2d(hidden, keypoints, 1))
+        centres = (torch.arange(grid, dtype=torch.float32) + 0.5) / grid * 2.0 - 1.0
+        self.register_buffer("grid_x", centres.repeat(grid))  # cell (x, y) at flat index y * grid + x
+        self.register_buffer("grid_y", centres.repeat_interleave(grid))
+        self.keypoints = keypoints
+        self.out_dim = 2 * keypoints
+
+    def cell_logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(B, keypoints, grid * grid)`` per-cell scores before the softmax."""
+        x = (obs.float() - 128.0) / 128.0
+        return self.cell(self.pool(x.permute(0, 3, 1, 2))).flatten(2)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        p = self.cell_logits(obs).softmax(-1)
+        return torch.cat([p @ self.grid_x, p @ self.grid_y], dim=1)
