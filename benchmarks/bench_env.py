@@ -177,15 +177,32 @@ def minigrid_worker(name: str, args: argparse.Namespace) -> dict:
 def run_minigrid(python: Path, cpu: int, args: argparse.Namespace) -> dict[str, dict | None]:
     """Time each of ``MINIGRID_ENVS`` in a subprocess of ``python``; ``None`` when unavailable."""
     if not python.exists():
-        print(f"minigrid: no venv at {python.parent.parent}; create it with\n"
-              f"  python3 -m venv {MINIGRID_VENV} && {MINIGRID_VENV}/bin/pip install -r {MINIGRID_REQUIREMENTS}\n"
-              f"or run this script with --setup-minigrid. Recording null.")
+        print(
+            f"minigrid: no venv at {python.parent.parent}; create it with\n"
+            f"  python3 -m venv {MINIGRID_VENV} && {MINIGRID_VENV}/bin/pip install -r {MINIGRID_REQUIREMENTS}\n"
+            f"or run this script with --setup-minigrid. Recording null."
+        )
         return {name: None for name in MINIGRID_ENVS}
     results: dict[str, dict | None] = {}
     for name in MINIGRID_ENVS:
-        cmd = [str(python), str(Path(__file__).resolve()), "--minigrid-worker", name, "--cpu", str(cpu),
-               "--seed", str(args.seed), "--repeats", str(args.repeats), "--min-steps", str(args.min_steps),
-               "--warmup-seconds", str(args.warmup_seconds), "--repeat-seconds", str(args.repeat_seconds)]
+        cmd = [
+            str(python),
+            str(Path(__file__).resolve()),
+            "--minigrid-worker",
+            name,
+            "--cpu",
+            str(cpu),
+            "--seed",
+            str(args.seed),
+            "--repeats",
+            str(args.repeats),
+            "--min-steps",
+            str(args.min_steps),
+            "--warmup-seconds",
+            str(args.warmup_seconds),
+            "--repeat-seconds",
+            str(args.repeat_seconds),
+        ]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
         if proc.returncode != 0:
             print(f"minigrid {name}: the worker failed (exit {proc.returncode}); recording null.")
@@ -208,20 +225,37 @@ def machine_info(cpu: int) -> dict:
     model = ""
     cpuinfo = Path("/proc/cpuinfo")
     if cpuinfo.exists():
-        model = next((line.split(":", 1)[1].strip() for line in cpuinfo.read_text().splitlines()
-                      if line.startswith("model name")), "")
-    return {"cpu_model": model, "cpu_pinned": cpu, "cpus_online": os.cpu_count(), "python": platform.python_version(),
-            "numpy": np.__version__, "platform": platform.platform(), "loadavg_1min": os.getloadavg()[0]}
+        model = next(
+            (
+                line.split(":", 1)[1].strip()
+                for line in cpuinfo.read_text().splitlines()
+                if line.startswith("model name")
+            ),
+            "",
+        )
+    return {
+        "cpu_model": model,
+        "cpu_pinned": cpu,
+        "cpus_online": os.cpu_count(),
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+        "platform": platform.platform(),
+        "loadavg_1min": os.getloadavg()[0],
+    }
 
 
 def print_table(title: str, rows: list[dict]) -> None:
     print(f"\n{title}")
-    print(f"{'batch':>6} {'steps/repeat':>12} {'steps/s':>12} {'frames/s':>12} {'min..max frames/s':>24} "
-          f"{'frames/s (CPU time)':>20}")
+    print(
+        f"{'batch':>6} {'steps/repeat':>12} {'steps/s':>12} {'frames/s':>12} {'min..max frames/s':>24} "
+        f"{'frames/s (CPU time)':>20}"
+    )
     for r in rows:
         span = f"{r['frames_per_s_min']:,.0f}..{r['frames_per_s_max']:,.0f}"
-        print(f"{r['batch']:>6} {r['steps_per_repeat']:>12,} {r['steps_per_s']:>12,.0f} {r['frames_per_s']:>12,.0f} "
-              f"{span:>24} {r['frames_per_s_cpu_time']:>20,.0f}")
+        print(
+            f"{r['batch']:>6} {r['steps_per_repeat']:>12,} {r['steps_per_s']:>12,.0f} {r['frames_per_s']:>12,.0f} "
+            f"{span:>24} {r['frames_per_s_cpu_time']:>20,.0f}"
+        )
 
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
@@ -285,8 +319,15 @@ def main(argv: list[str] | None = None) -> int:
             "ratio_vs_minigrid_empty_8x8": TARGET_RATIO,
             "ratio_met": met_ratio,
         },
-        "settings": {"game": args.game, "obs": "image", "action_type": "continuous", "repeats": args.repeats,
-                     "repeat_seconds": args.repeat_seconds, "warmup_seconds": args.warmup_seconds, "seed": args.seed},
+        "settings": {
+            "game": args.game,
+            "obs": "image",
+            "action_type": "continuous",
+            "repeats": args.repeats,
+            "repeat_seconds": args.repeat_seconds,
+            "warmup_seconds": args.warmup_seconds,
+            "seed": args.seed,
+        },
         "machine": machine_info(cpu),
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -301,17 +342,21 @@ def print_minigrid(minigrid: dict, ratios: dict, ratios_cpu: dict, batch: int) -
         if m is None:
             print(f"  {name:<12} null (not measured)")
             continue
-        print(f"  {name:<12} {m['env_id']} {m['kwargs'] or ''} frames {m['image_shape']}: "
-              f"{m['frames_per_s']:,.0f} frames/s ({m['frames_per_s_cpu_time']:,.0f} by CPU time); "
-              f"visgail batch {batch} / this = {ratios[name]:,.0f}x ({ratios_cpu[name]:,.0f}x by CPU time)")
+        print(
+            f"  {name:<12} {m['env_id']} {m['kwargs'] or ''} frames {m['image_shape']}: "
+            f"{m['frames_per_s']:,.0f} frames/s ({m['frames_per_s_cpu_time']:,.0f} by CPU time); "
+            f"visgail batch {batch} / this = {ratios[name]:,.0f}x ({ratios_cpu[name]:,.0f}x by CPU time)"
+        )
 
 
 def print_targets(ours: dict, ratio: float | None) -> tuple[bool, bool | None]:
     """Print and return whether issue 2's targets are met (``None``: not measured)."""
     met_rate = ours["batch"] >= 1024 and ours["frames_per_s"] >= TARGET_FRAMES_PER_S
     met_ratio = None if ratio is None else ratio > TARGET_RATIO
-    print(f"\ntarget {TARGET_FRAMES_PER_S:,} frames/s at batch 1024: {'met' if met_rate else 'NOT met'} "
-          f"({ours['frames_per_s']:,.0f} at batch {ours['batch']})")
+    print(
+        f"\ntarget {TARGET_FRAMES_PER_S:,} frames/s at batch 1024: {'met' if met_rate else 'NOT met'} "
+        f"({ours['frames_per_s']:,.0f} at batch {ours['batch']})"
+    )
     verdict = "not measured" if ratio is None else f"{'met' if met_ratio else 'NOT met'} ({ratio:,.0f}x)"
     print(f"target >{TARGET_RATIO:.0f}x Minigrid Empty-8x8: {verdict}")
     return met_rate, met_ratio

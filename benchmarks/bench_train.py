@@ -156,8 +156,12 @@ def run_iteration(models, venv, expert, config: GAILConfig, iteration: int, seed
         r0, w, c = resource.getrusage(resource.RUSAGE_SELF), time.perf_counter(), time.process_time()
         row = gail_iteration(models, venv, expert, config, iteration=iteration, seed=seed)
         wall, cpu, r1 = time.perf_counter() - w, time.process_time() - c, resource.getrusage(resource.RUSAGE_SELF)
-    usage = {"wall_s": wall, "cpu_s": cpu, "system_s": r1.ru_stime - r0.ru_stime,
-             "minor_page_faults": r1.ru_minflt - r0.ru_minflt}
+    usage = {
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "system_s": r1.ru_stime - r0.ru_stime,
+        "minor_page_faults": r1.ru_minflt - r0.ru_minflt,
+    }
     return row, meter, usage
 
 
@@ -250,9 +254,14 @@ def summary(rows: list[dict]) -> dict:
 
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--threads", type=int, nargs="+", default=[torch.get_num_threads()],
-                   help="torch thread counts, each measured in turn; the first gives the top-level keys "
-                        "(default: torch's own, the number of cores)")
+    p.add_argument(
+        "--threads",
+        type=int,
+        nargs="+",
+        default=[torch.get_num_threads()],
+        help="torch thread counts, each measured in turn; the first gives the top-level keys "
+        "(default: torch's own, the number of cores)",
+    )
     p.add_argument("--repeats", type=int, default=3, help="post-warm-up iterations timed")
     p.add_argument("--full-warmup", action="store_true", help="also run (and record) iterations 1-5")
     p.add_argument("--no-iteration-0", action="store_true", help="skip timing iteration 0 (120 critic steps)")
@@ -306,8 +315,11 @@ def main(argv: list[str] | None = None) -> int:
         "expert_frames": int(len(expert.observations)),
         "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
         "machine": {
-            "cpu": _cpu_model(), "logical_cpus": os.cpu_count(), "torch": torch.__version__,
-            "python": platform.python_version(), "load_1min_end": os.getloadavg()[0],
+            "cpu": _cpu_model(),
+            "logical_cpus": os.cpu_count(),
+            "torch": torch.__version__,
+            "python": platform.python_version(),
+            "load_1min_end": os.getloadavg()[0],
             "ld_preload": os.environ.get("LD_PRELOAD"),
         },
         "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",
@@ -315,19 +327,24 @@ def main(argv: list[str] | None = None) -> int:
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     for k, r in by_threads.items():
-        print(f"{k} thread(s), post-warm-up iteration: {r['iteration_s']:.2f} s (floor {r['floor_s']:.2f} s at "
-              f"{r['matmul_gflop_s']:.0f} GFLOP/s, {r['gflop']:.0f} GFLOP), ratio {r['ratio']:.1f} "
-              f"(CPU time: {r['ratio_cpu']:.1f}): "
-              f"target {TARGET_RATIO:g}x {'met' if r['target_met'] else 'NOT met'}")
+        print(
+            f"{k} thread(s), post-warm-up iteration: {r['iteration_s']:.2f} s (floor {r['floor_s']:.2f} s at "
+            f"{r['matmul_gflop_s']:.0f} GFLOP/s, {r['gflop']:.0f} GFLOP), ratio {r['ratio']:.1f} "
+            f"(CPU time: {r['ratio_cpu']:.1f}): "
+            f"target {TARGET_RATIO:g}x {'met' if r['target_met'] else 'NOT met'}"
+        )
     print(f"wrote {args.out}")
     return 1 if args.check and not result["target_met"] else 0
 
 
 def _line(r: dict) -> str:
     split = ", ".join(f"{p} {v['wall_s']:.2f}s/{v['ratio'] or 0:.1f}x" for p, v in r["phases"].items())
-    return (f"iteration {r['iteration']} ({r['critic_steps']:.0f} critic steps): {r['iteration_s']:.2f} s wall, "
-            f"{r['cpu_s']:.2f} s CPU, {r['gflop']:.0f} GFLOP, floor {r['floor_s']:.2f} s at "
-            f"{r['matmul_gflop_s']:.0f} GFLOP/s, ratio {r['ratio']:.1f} (CPU time: {r['ratio_cpu']:.1f}), load {r['load_1min'][0]:.1f}; {split}")
+    return (
+        f"iteration {r['iteration']} ({r['critic_steps']:.0f} critic steps): {r['iteration_s']:.2f} s wall, "
+        f"{r['cpu_s']:.2f} s CPU, {r['gflop']:.0f} GFLOP, floor {r['floor_s']:.2f} s at "
+        f"{r['matmul_gflop_s']:.0f} GFLOP/s, ratio {r['ratio']:.1f} (CPU time: {r['ratio_cpu']:.1f}), "
+        f"load {r['load_1min'][0]:.1f}; {split}"
+    )
 
 
 def _cpu_model() -> str:

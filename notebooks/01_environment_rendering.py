@@ -41,9 +41,9 @@ import pandas as pd
 import visgail
 from visgail import paths
 from visgail.env.expert import DEFAULT_NOISE_STD
-from visgail.studies.gallery import PAPER_GAME1_EXPERT_STEPS, expert_table, sample_game, save_json
 from visgail.plots.frames import plot_game_gallery, plot_manyhot_rows, plot_rollout_strip, save_figure
 from visgail.plots.widgets import record_rollout, rollout_viewer
+from visgail.studies.gallery import PAPER_GAME1_EXPERT_STEPS, expert_table, sample_game, save_json
 
 figures_dir = Path(output_dir) / "figures" if output_dir else paths.FIGURES
 results_dir = Path(output_dir) / "results" if output_dir else paths.RESULTS
@@ -59,9 +59,7 @@ n_layouts = 20 if quick else 1000
 
 # %%
 samples = [sample_game(n, seed=seed + n, scale=scale) for n in visgail.GAMES]
-fig = plot_game_gallery(
-    [s.frame for s in samples], [f"{s.game}. {s.title}\n\u201c{s.mission}\u201d" for s in samples]
-)
+fig = plot_game_gallery([s.frame for s in samples], [f"{s.game}. {s.title}\n\u201c{s.mission}\u201d" for s in samples])
 fig.suptitle("The 11 games of Section 3.1, one random layout each", fontsize=13)
 save_figure(fig, figures_dir / "01_game_gallery.png")
 plt.show()
@@ -99,7 +97,9 @@ env = gym.make(visgail.GAMES[2], action_type="continuous", render_mode="rgb_arra
 rollout = record_rollout(env, visgail.Expert(noise_std=DEFAULT_NOISE_STD, seed=seed), seed=seed)
 env.close()
 axes = plot_rollout_strip(
-    rollout.frames, rollout.actions, positions=rollout.positions,
+    rollout.frames,
+    rollout.actions,
+    positions=rollout.positions,
     final_note="goal reached" if rollout.success else "cut off",
 )
 fig = axes[0].figure
@@ -150,8 +150,10 @@ paper_mean, paper_std = PAPER_GAME1_EXPERT_STEPS
 print(f"Game 1 continuous expert, steps to goal on {n_layouts} layouts:")
 print(f"  paper                : {paper_mean:.2f} \u00b1 {paper_std:.2f}")
 for row in game1.itertuples():
-    print(f"  ours, noise std {row.noise_std:.2f}: {row.steps_mean:.2f} \u00b1 {row.steps_std:.2f}"
-          f"  (success {row.success_rate:.0%})")
+    print(
+        f"  ours, noise std {row.noise_std:.2f}: {row.steps_mean:.2f} \u00b1 {row.steps_std:.2f}"
+        f"  (success {row.success_rate:.0%})"
+    )
 
 # %%
 results = {

@@ -87,14 +87,12 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.cartpole import cartpole_demonstrations, cartpole_gail_config, train_cartpole_gail
 from visgail.learn.checkpoint import config_to_dict
-from visgail.env.datasets import expert_dataset
-from visgail.studies.embeddings import embedding_map, expert_states, policy_states
 from visgail.learn.evaluate import evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
-from visgail.studies.gallery import save_json
 from visgail.plots.frames import save_figure
 from visgail.plots.training import (
     plot_disc_accuracy,
@@ -104,6 +102,8 @@ from visgail.plots.training import (
     plot_goals_per_layout,
     plot_steps_comparison,
 )
+from visgail.studies.embeddings import embedding_map, expert_states, policy_states
+from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and `make -j2 figures` shares the two cores
 figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
@@ -113,11 +113,22 @@ if quick:
     cartpole_iterations, cartpole_demos, cartpole_n_steps = 2, 2, 50
     eval_layouts, tsne_states = 50, 60
 parameters = dict(
-    seed=seed, quick=quick, iterations=iterations, num_envs=num_envs, n_steps=n_steps,
-    n_trajectories=n_trajectories, critic_batch_size=critic_batch_size, warmup_iters=warmup_iters,
-    warmup_decrement=warmup_decrement, critic_iters=critic_iters, cartpole_iterations=cartpole_iterations,
-    cartpole_demos=cartpole_demos, cartpole_n_steps=cartpole_n_steps, eval_layouts=eval_layouts,
-    tsne_states=tsne_states, resume=resume,
+    seed=seed,
+    quick=quick,
+    iterations=iterations,
+    num_envs=num_envs,
+    n_steps=n_steps,
+    n_trajectories=n_trajectories,
+    critic_batch_size=critic_batch_size,
+    warmup_iters=warmup_iters,
+    warmup_decrement=warmup_decrement,
+    critic_iters=critic_iters,
+    cartpole_iterations=cartpole_iterations,
+    cartpole_demos=cartpole_demos,
+    cartpole_n_steps=cartpole_n_steps,
+    eval_layouts=eval_layouts,
+    tsne_states=tsne_states,
+    resume=resume,
 )
 final_window = min(5, iterations)  # "final" numbers average the last few iterations
 
@@ -136,8 +147,10 @@ expert_data = {
     "mean_length": float(expert.lengths.mean()),
     "success_rate": float(expert.successes.mean()),
 }
-print(f"{expert.n_trajectories} demonstrations, {len(expert.observations)} state-action pairs, "
-      f"{expert.lengths.mean():.2f} steps on average, observations {expert.observations.shape[1:]}")
+print(
+    f"{expert.n_trajectories} demonstrations, {len(expert.observations)} state-action pairs, "
+    f"{expert.lengths.mean():.2f} steps on average, observations {expert.observations.shape[1:]}"
+)
 
 # %% [markdown]
 # ## GAIL with the WGAN critic, one-layer and two-layer many-hot encoders
@@ -157,19 +170,29 @@ print(f"{expert.n_trajectories} demonstrations, {len(expert.observations)} state
 # under `settings`.
 
 # %%
-wgan = WGANConfig(batch_size=critic_batch_size, warmup_iters=warmup_iters, warmup_decrement=warmup_decrement,
-                  critic_iters=critic_iters)
+wgan = WGANConfig(
+    batch_size=critic_batch_size,
+    warmup_iters=warmup_iters,
+    warmup_decrement=warmup_decrement,
+    critic_iters=critic_iters,
+)
 configs = {
-    layers: GAILConfig(obs_type="manyhot", action_type="discrete", manyhot_layers=layers, iterations=iterations,
-                       num_envs=num_envs, n_steps=n_steps, wgan=wgan)
+    layers: GAILConfig(
+        obs_type="manyhot",
+        action_type="discrete",
+        manyhot_layers=layers,
+        iterations=iterations,
+        num_envs=num_envs,
+        n_steps=n_steps,
+        wgan=wgan,
+    )
     for layers in (1, 2)
 }
 WHY = {
     "iterations": "the paper's Fig. 4 is taken after 75 iterations (GAILConfig's 150 is Section 4.2's run)",
-    "wgan.batch_size": "CPU budget: a critic step on 500 + 500 pairs took 3-4 times as long as one on 64 + 64 "
-                       "here",
+    "wgan.batch_size": "CPU budget: a critic step on 500 + 500 pairs took 3-4 times as long as one on 64 + 64 here",
     "wgan.warmup_iters": "CPU budget: with 500-pair batches InfoGAIL's warm-up (120, 100, ..., 20 critic steps) "
-                         "took 60-110 s per run here, ours under 20 s",
+    "took 60-110 s per run here, ours under 20 s",
     "wgan.warmup_decrement": "CPU budget: keeps the warm-up's six rounds while starting from 30 steps",
     "wgan.critic_iters": "CPU budget (quick mode)",
     "num_envs": "CPU budget (quick mode)",
@@ -183,8 +206,11 @@ def flat(config):
 
 def changed_settings(config, reference):
     ours, ref = flat(config), flat(reference)
-    return [{"setting": k, "ours": ours[k], "default": ref[k], "why": WHY.get(k, "")}
-            for k in ours if ours[k] != ref[k] and k not in ("obs_type", "action_type", "manyhot_layers")]
+    return [
+        {"setting": k, "ours": ours[k], "default": ref[k], "why": WHY.get(k, "")}
+        for k in ours
+        if ours[k] != ref[k] and k not in ("obs_type", "action_type", "manyhot_layers")
+    ]
 
 
 changed = changed_settings(configs[2], GAILConfig())
@@ -200,9 +226,11 @@ for layers, config in configs.items():
     models, rows = train_gail(config, expert, run_dir, seed=seed, progress=False)
     runs[layers] = {"models": models, "rows": rows, "run_dir": run_dir}
     last = pd.DataFrame(rows[-final_window:])
-    print(f"{layers}-layer encoder: {len(rows)} iterations in {time.perf_counter() - start:.0f} s; last "
-          f"{final_window}: accuracy {last.disc_acc.mean():.2f} (expert {last.disc_acc_expert.mean():.2f}, "
-          f"policy {last.disc_acc_policy.mean():.2f}), critic loss {last.disc_loss.mean():+.3f}")
+    print(
+        f"{layers}-layer encoder: {len(rows)} iterations in {time.perf_counter() - start:.0f} s; last "
+        f"{final_window}: accuracy {last.disc_acc.mean():.2f} (expert {last.disc_acc_expert.mean():.2f}, "
+        f"policy {last.disc_acc_policy.mean():.2f}), critic loss {last.disc_loss.mean():+.3f}"
+    )
 
 # %% [markdown]
 # ## The properly-training reference: GAIL on CartPole (Fig. 3 b, d)
@@ -217,8 +245,9 @@ for layers, config in configs.items():
 cartpole_config = cartpole_gail_config(n_steps=cartpole_n_steps, iterations=cartpole_iterations)
 demos = cartpole_demonstrations(cartpole_demos, seed=seed)
 start = time.perf_counter()
-_, cartpole_rows = train_cartpole_gail(cartpole_config, demos, iterations=cartpole_iterations, seed=seed,
-                                       progress=False)
+_, cartpole_rows = train_cartpole_gail(
+    cartpole_config, demos, iterations=cartpole_iterations, seed=seed, progress=False
+)
 cp = pd.DataFrame(cartpole_rows)
 early = cp.iloc[1:11] if len(cp) > 1 else cp
 cartpole = {
@@ -230,9 +259,11 @@ cartpole = {
     "final_mean_return": float(cp.mean_return.tail(final_window).mean()),
     "expert_mean_return": float(demos.returns.mean()),
 }
-print(f"CartPole: {len(cp)} iterations in {time.perf_counter() - start:.0f} s; accuracy "
-      f"{cartpole['early_disc_acc']:.2f} (iterations 1-10) -> {cartpole['final_disc_acc']:.2f} (last "
-      f"{final_window}); return {cartpole['final_mean_return']:.0f} (expert {cartpole['expert_mean_return']:.0f})")
+print(
+    f"CartPole: {len(cp)} iterations in {time.perf_counter() - start:.0f} s; accuracy "
+    f"{cartpole['early_disc_acc']:.2f} (iterations 1-10) -> {cartpole['final_disc_acc']:.2f} (last "
+    f"{final_window}); return {cartpole['final_mean_return']:.0f} (expert {cartpole['expert_mean_return']:.0f})"
+)
 
 # %% [markdown]
 # ## Fig. 3: discriminator accuracy and loss per iteration
@@ -252,8 +283,12 @@ fig, axes = plt.subplots(2, 3, figsize=(13, 7), layout="constrained")
 for col, layers in enumerate(configs):
     rows = runs[layers]["rows"]
     plot_disc_accuracy(rows, axes[0, col], title=f"(a) ours: many-hot, {layers}-layer encoder, WGAN critic")
-    plot_disc_loss(rows, axes[1, col], title=f"(c) ours: {layers}-layer encoder",
-                   ylabel="critic loss  mean f(policy) - mean f(expert)")
+    plot_disc_loss(
+        rows,
+        axes[1, col],
+        title=f"(c) ours: {layers}-layer encoder",
+        ylabel="critic loss  mean f(policy) - mean f(expert)",
+    )
 plot_disc_accuracy(cartpole_rows, axes[0, 2], title="(b) CartPole, GAN discriminator")
 plot_disc_loss(cartpole_rows, axes[1, 2], title="(d) CartPole", ylabel="discriminator loss (BCE)")
 axes[1, 2].axhline(np.log(2), color="0.5", linestyle="--", linewidth=0.8)
@@ -303,8 +338,10 @@ plt.show()
 agents = {
     "expert": expert_policy(seed=seed),
     "random": random_policy("discrete", seed=seed),
-    **{f"gail_{layers}_layer": torch_policy(runs[layers]["models"].policy, deterministic=False, seed=seed)
-       for layers in configs},
+    **{
+        f"gail_{layers}_layer": torch_policy(runs[layers]["models"].policy, deterministic=False, seed=seed)
+        for layers in configs
+    },
 }
 evaluation = {"game": 1, "obs_type": "manyhot", "action_type": "discrete", "n_layouts": eval_layouts}
 for name, agent in agents.items():
@@ -313,9 +350,13 @@ for name, agent in agents.items():
     print(f"{name:13s} {result}")
 
 # %%
-ax = plot_steps_comparison({k: evaluation[k] for k in agents}, title=(
-    f"Many-hot Game 1, discrete moves: steps to the goal on {eval_layouts} random layouts "
-    "(success rate above each bar)"))
+ax = plot_steps_comparison(
+    {k: evaluation[k] for k in agents},
+    title=(
+        f"Many-hot Game 1, discrete moves: steps to the goal on {eval_layouts} random layouts "
+        "(success rate above each bar)"
+    ),
+)
 ax.figure.set_size_inches(7.5, 3.6)
 save_figure(ax.figure, figures_dir / "02_evaluation.png")
 plt.show()
@@ -342,9 +383,15 @@ for ax, layers in zip(axes, configs):
     p_obs = policy_states(models.policy, configs[layers], tsne_states, seed=seed, num_envs=num_envs)
     maps[layers] = embedding_map(models.disc.encoder, e_obs, p_obs, seed=seed)
     s = maps[layers].summary()
-    plot_embedding_map(maps[layers].points, maps[layers].labels, ax, title=(
-        f"{layers}-layer encoder after {iterations} iterations\nsame-group neighbours: "
-        f"{s['agreement_map']:.2f} in the map, {s['agreement_features']:.2f} in the embedding"))
+    plot_embedding_map(
+        maps[layers].points,
+        maps[layers].labels,
+        ax,
+        title=(
+            f"{layers}-layer encoder after {iterations} iterations\nsame-group neighbours: "
+            f"{s['agreement_map']:.2f} in the map, {s['agreement_features']:.2f} in the embedding"
+        ),
+    )
 fig.suptitle("Fig. 4: expert vs policy states in the many-hot encoder's embedding (t-SNE)")
 save_figure(fig, figures_dir / "02_fig4_tsne.png")
 plt.show()
@@ -355,13 +402,13 @@ plt.show()
 # %%
 PAPER = {
     "performance": "Neither the one-layer nor the two-layer many-hot encoder gave a satisfactory agent: its "
-                   "trajectories often miss the goal, run to the step cap or get stuck in corners (Section 4.1).",
+    "trajectories often miss the goal, run to the step cap or get stuck in corners (Section 4.1).",
     "fig3": "With the two-layer encoder the discriminator is close to perfect throughout and its loss looks odd "
-            "(Fig. 3a, c); on CartPole a healthy run's accuracy falls towards chance while its loss rises, with "
-            "spikes (Fig. 3b, d).",
+    "(Fig. 3a, c); on CartPole a healthy run's accuracy falls towards chance while its loss rises, with "
+    "spikes (Fig. 3b, d).",
     "fig4": "After 75 iterations a t-SNE of the embedding shows expert and policy states fully apart (Fig. 4).",
     "explanation": "The paper's reading: CNNs pay off through local spatial structure, which the many-hot "
-                   "matrix does not have.",
+    "matrix does not have.",
     "numbers": "The paper gives no numbers for the many-hot model.",
 }
 encoders = {}
@@ -385,14 +432,18 @@ for name, text in PAPER.items():
 print()
 for name, e in encoders.items():
     ev = evaluation[f"gail_{name}"]
-    print(f"ours, {name}: final critic accuracy {e['final_disc_acc']:.2f} (max {e['max_disc_acc']:.2f}); "
-          f"t-SNE same-group neighbours {e['tsne']['agreement_map']:.2f}; "
-          f"{ev['mean']:.1f} \u00b1 {ev['std']:.1f} steps, {ev['success_rate']:.0%} success")
+    print(
+        f"ours, {name}: final critic accuracy {e['final_disc_acc']:.2f} (max {e['max_disc_acc']:.2f}); "
+        f"t-SNE same-group neighbours {e['tsne']['agreement_map']:.2f}; "
+        f"{ev['mean']:.1f} \u00b1 {ev['std']:.1f} steps, {ev['success_rate']:.0%} success"
+    )
 for name in ("expert", "random"):
     ev = evaluation[name]
     print(f"ours, {name}: {ev['mean']:.1f} \u00b1 {ev['std']:.1f} steps, {ev['success_rate']:.0%} success")
-print(f"ours, CartPole: accuracy {cartpole['early_disc_acc']:.2f} -> {cartpole['final_disc_acc']:.2f}, "
-      f"loss {cartpole['early_disc_loss']:.2f} -> {cartpole['final_disc_loss']:.2f}")
+print(
+    f"ours, CartPole: accuracy {cartpole['early_disc_acc']:.2f} -> {cartpole['final_disc_acc']:.2f}, "
+    f"loss {cartpole['early_disc_loss']:.2f} -> {cartpole['final_disc_loss']:.2f}"
+)
 
 # %%
 results = {

@@ -79,13 +79,11 @@ import torch
 
 import visgail
 from visgail import paths
+from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.checkpoint import config_to_dict
-from visgail.env.datasets import expert_dataset
-from visgail.studies.embeddings import embedding_map, expert_states, policy_states
 from visgail.learn.evaluate import PAPER_STEPS, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
-from visgail.studies.gallery import save_json
 from visgail.plots.frames import save_figure
 from visgail.plots.training import (
     goals_per_layout,
@@ -96,6 +94,8 @@ from visgail.plots.training import (
     plot_goals_per_layout,
     plot_steps_comparison,
 )
+from visgail.studies.embeddings import embedding_map, expert_states, policy_states
+from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and `make -j2 figures` shares the two cores
 figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
@@ -104,10 +104,20 @@ if quick:
     critic_batch_size, warmup_iters, warmup_decrement, critic_iters = 16, 3, 1, 2
     eval_layouts, tsne_states = 20, 60
 parameters = dict(
-    seed=seed, quick=quick, game=game, iterations=iterations, num_envs=num_envs, n_steps=n_steps,
-    n_trajectories=n_trajectories, critic_batch_size=critic_batch_size, warmup_iters=warmup_iters,
-    warmup_decrement=warmup_decrement, critic_iters=critic_iters, eval_layouts=eval_layouts,
-    tsne_states=tsne_states, resume=resume,
+    seed=seed,
+    quick=quick,
+    game=game,
+    iterations=iterations,
+    num_envs=num_envs,
+    n_steps=n_steps,
+    n_trajectories=n_trajectories,
+    critic_batch_size=critic_batch_size,
+    warmup_iters=warmup_iters,
+    warmup_decrement=warmup_decrement,
+    critic_iters=critic_iters,
+    eval_layouts=eval_layouts,
+    tsne_states=tsne_states,
+    resume=resume,
 )
 final_window = min(5, iterations)  # "final" numbers average the last few iterations
 mission = visgail.get_game(game).title
@@ -127,8 +137,10 @@ expert_data = {
     "mean_length": float(expert.lengths.mean()),
     "success_rate": float(expert.successes.mean()),
 }
-print(f"{expert.n_trajectories} demonstrations, {len(expert.observations)} frame-action pairs, "
-      f"{expert.lengths.mean():.2f} steps on average, frames {expert.observations.shape[1:]}")
+print(
+    f"{expert.n_trajectories} demonstrations, {len(expert.observations)} frame-action pairs, "
+    f"{expert.lengths.mean():.2f} steps on average, frames {expert.observations.shape[1:]}"
+)
 
 # %% [markdown]
 # ## Training the model of Fig. 2
@@ -147,9 +159,16 @@ print(f"{expert.n_trajectories} demonstrations, {len(expert.observations)} frame
 
 # %%
 config = GAILConfig(
-    game=game, iterations=iterations, num_envs=num_envs, n_steps=n_steps,
-    wgan=WGANConfig(batch_size=critic_batch_size, warmup_iters=warmup_iters, warmup_decrement=warmup_decrement,
-                    critic_iters=critic_iters),
+    game=game,
+    iterations=iterations,
+    num_envs=num_envs,
+    n_steps=n_steps,
+    wgan=WGANConfig(
+        batch_size=critic_batch_size,
+        warmup_iters=warmup_iters,
+        warmup_decrement=warmup_decrement,
+        critic_iters=critic_iters,
+    ),
 )
 WHY = {
     "iterations": "CPU budget; 75 is where the paper shows its Fig. 4 (GAILConfig's 150 is Section 4.2's run)",
@@ -167,8 +186,11 @@ def flat(cfg):
 
 
 ours, ref = flat(config), flat(GAILConfig())
-changed = [{"setting": k, "ours": ours[k], "default": ref[k], "why": WHY.get(k, "")}
-           for k in ours if ours[k] != ref[k] and k != "game"]
+changed = [
+    {"setting": k, "ours": ours[k], "default": ref[k], "why": WHY.get(k, "")}
+    for k in ours
+    if ours[k] != ref[k] and k != "game"
+]
 pd.DataFrame(changed)
 
 # %%
@@ -179,9 +201,11 @@ start = time.perf_counter()
 models, rows = train_gail(config, expert, run_dir, seed=seed, progress=False)
 df = pd.DataFrame(rows)
 tail = df.tail(final_window)
-print(f"{len(rows)} iterations in {time.perf_counter() - start:.0f} s; last {final_window}: critic accuracy "
-      f"{tail.disc_acc.mean():.2f} (expert {tail.disc_acc_expert.mean():.2f}, policy "
-      f"{tail.disc_acc_policy.mean():.2f}), critic loss {tail.disc_loss.mean():+.3f}")
+print(
+    f"{len(rows)} iterations in {time.perf_counter() - start:.0f} s; last {final_window}: critic accuracy "
+    f"{tail.disc_acc.mean():.2f} (expert {tail.disc_acc_expert.mean():.2f}, policy "
+    f"{tail.disc_acc_policy.mean():.2f}), critic loss {tail.disc_loss.mean():+.3f}"
+)
 print("saved", sorted(p.name for p in run_dir.iterdir()), "in", run_dir)
 
 # %% [markdown]
@@ -204,13 +228,14 @@ fig, axes = plt.subplots(2, 2, figsize=(11, 7), layout="constrained")
 plot_disc_accuracy(rows, axes[0, 0], title="(a) critic accuracy")
 plot_disc_loss(rows, axes[0, 1], title="(b) critic loss", ylabel="mean f(policy) - mean f(expert)")
 smooth = min(10, iterations)  # trailing mean over this many iterations, drawn over the raw values
-plot_episode_length(rows, axes[1, 0], title=f"(c) length of episodes that ended within {n_steps} steps",
-                    smooth=smooth)
-axes[1, 0].axhline(expert_data["mean_length"], color="tab:green", linestyle="--", linewidth=0.8,
-                   label="expert demonstrations")
+plot_episode_length(rows, axes[1, 0], title=f"(c) length of episodes that ended within {n_steps} steps", smooth=smooth)
+axes[1, 0].axhline(
+    expert_data["mean_length"], color="tab:green", linestyle="--", linewidth=0.8, label="expert demonstrations"
+)
 axes[1, 0].legend(fontsize=8)
-plot_goals_per_layout(rows, num_envs, axes[1, 1], smooth=smooth,
-                      title=f"(d) goals reached per layout in the {n_steps}-step rollout")
+plot_goals_per_layout(
+    rows, num_envs, axes[1, 1], smooth=smooth, title=f"(d) goals reached per layout in the {n_steps}-step rollout"
+)
 axes[1, 1].legend(fontsize=8)
 fig.suptitle(f"The image model (Fig. 2) on Game {game}: WGAN critic, shared encoder, continuous moves")
 save_figure(fig, figures_dir / "03_training_curves.png")
@@ -232,9 +257,14 @@ e_obs = expert_states(expert, tsne_states, seed=seed)
 p_obs = policy_states(models.policy, config, tsne_states, seed=seed, num_envs=num_envs)
 emb = embedding_map(models.disc.encoder, e_obs, p_obs, seed=seed)
 tsne = emb.summary()
-ax = plot_embedding_map(emb.points, emb.labels, title=(
-    f"Image encoder after {len(rows)} iterations, Game {game}\nsame-group neighbours: "
-    f"{tsne['agreement_map']:.2f} in the map, {tsne['agreement_features']:.2f} in the embedding"))
+ax = plot_embedding_map(
+    emb.points,
+    emb.labels,
+    title=(
+        f"Image encoder after {len(rows)} iterations, Game {game}\nsame-group neighbours: "
+        f"{tsne['agreement_map']:.2f} in the map, {tsne['agreement_features']:.2f} in the embedding"
+    ),
+)
 ax.figure.set_size_inches(5.5, 5.5)
 save_figure(ax.figure, figures_dir / "03_tsne.png")
 plt.show()
@@ -269,8 +299,11 @@ print(f"evaluation: {time.perf_counter() - start:.0f} s")
 # %%
 shown = {"expert": "expert", "random": "random", "gail": "GAIL image model"}  # name in the figure
 paper_bars = {shown[k]: PAPER_STEPS["infogail" if k == "gail" else k] for k in agents}
-ax = plot_steps_comparison({shown[k]: evaluation[k] for k in agents}, paper_bars if game == 1 else None, title=(
-    f"Game {game}: steps to the goal on {eval_layouts} random layouts (our success rate above each bar)"))
+ax = plot_steps_comparison(
+    {shown[k]: evaluation[k] for k in agents},
+    paper_bars if game == 1 else None,
+    title=(f"Game {game}: steps to the goal on {eval_layouts} random layouts (our success rate above each bar)"),
+)
 ax.figure.set_size_inches(7, 3.6)
 save_figure(ax.figure, figures_dir / "03_evaluation.png")
 plt.show()
@@ -321,10 +354,10 @@ results = {
         "steps": {k: {"mean": m, "std": s} for k, (m, s) in PAPER_STEPS.items() if k != "bc"},
         "claims": {
             "model": "A two-layer CNN on 53 x 53 x 3 frames feeds a policy and a WGAN critic; both losses train it "
-                     "(Sections 3.2-3.3, Fig. 2).",
+            "(Sections 3.2-3.3, Fig. 2).",
             "evaluation": "On Game 1 the InfoGAIL agent needs more steps than a random one, 172.00 vs 155.18, "
-                          "with the largest spread: it either walks straight to the goal or overshoots and runs "
-                          "to the 300-step cap (Section 4.2).",
+            "with the largest spread: it either walks straight to the goal or overshoots and runs "
+            "to the 300-step cap (Section 4.2).",
         },
     },
 }

@@ -70,23 +70,15 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
-from visgail.studies.action_field import action_field, visited_cells
 from visgail.learn.bc import BCConfig, train_bc
 from visgail.learn.checkpoint import config_to_dict, save_checkpoint
-from visgail.env.datasets import expert_dataset
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
-from visgail.studies.gallery import save_json
 from visgail.learn.nets import ImageEncoder, Policy
-from visgail.studies.action_field import (
-    REGIONS,
-    angle_gap,
-    expert_directions,
-    field_agreement,
-    field_cosines,
-    region_of,
-)
+from visgail.learn.trpo import TRPOConfig
+from visgail.plots.frames import save_figure
 from visgail.plots.policy import (
     plot_action_field,
     plot_action_vs_bearing,
@@ -94,8 +86,17 @@ from visgail.plots.policy import (
     plot_expert_coverage,
     plot_gail_history,
 )
-from visgail.plots.frames import save_figure
-from visgail.learn.trpo import TRPOConfig
+from visgail.studies.action_field import (
+    REGIONS,
+    action_field,
+    angle_gap,
+    expert_directions,
+    field_agreement,
+    field_cosines,
+    region_of,
+    visited_cells,
+)
+from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and leaves the other core to a parallel notebook
 NAME = "04_generalization_quiver"
@@ -119,11 +120,22 @@ bc_path, gail_dir = run_dir / "bc.pt", run_dir / "infogail"
 # appears as a state, since an episode ends there.
 
 # %%
-demos = expert_dataset(1, n_demos, obs_type="image", action_type="continuous", seed=seed,
-                       directory=data_dir, progress=False, goal_pos=GOAL, spawn_radius=spawn_radius)
+demos = expert_dataset(
+    1,
+    n_demos,
+    obs_type="image",
+    action_type="continuous",
+    seed=seed,
+    directory=data_dir,
+    progress=False,
+    goal_pos=GOAL,
+    spawn_radius=spawn_radius,
+)
 visited = visited_cells(demos)
-print(f"{demos.n_trajectories} trajectories, {len(demos.actions)} states, "
-      f"{demos.lengths.mean():.2f} steps on average, success {demos.successes.mean():.0%}")
+print(
+    f"{demos.n_trajectories} trajectories, {len(demos.actions)} states, "
+    f"{demos.lengths.mean():.2f} steps on average, success {demos.successes.mean():.0%}"
+)
 print(f"cells with at least one expert state: {int((visited > 0).sum())} of 100")
 
 # %% [markdown]
@@ -148,16 +160,18 @@ ax_diag = fig.add_subplot(1, 3, 3)
 plot_expert_coverage(demos, ax_cov, title="expert states per cell, mean action")
 plot_direction_roses(angles, regions, ax_rose, title="action direction by region")
 plot_action_vs_bearing(angles, bearings, ax_diag, title="action direction vs bearing to Goal0")
-fig.suptitle(f"Our Fig. 5: {n_demos} expert demonstrations, Goal0 at (5, 5), start within {spawn_radius}",
-             fontsize=11)
+fig.suptitle(f"Our Fig. 5: {n_demos} expert demonstrations, Goal0 at (5, 5), start within {spawn_radius}", fontsize=11)
 save_figure(fig, figures_dir / "04_expert_distribution.png")
 plt.show()
 peak = {}
 for k, name in enumerate(REGIONS):
     a = angles[regions == k]
     resultant = np.exp(1j * a).mean()
-    peak[name] = {"n": int(len(a)), "resultant_length": float(abs(resultant)),
-                  "mean_direction_deg": float(np.degrees(np.angle(resultant)))}
+    peak[name] = {
+        "n": int(len(a)),
+        "resultant_length": float(abs(resultant)),
+        "mean_direction_deg": float(np.degrees(np.angle(resultant))),
+    }
 print(f"median |action - bearing|: {np.median(gap_deg):.1f} deg; within 15 deg: {(gap_deg < 15).mean():.1%}")
 pd.DataFrame(peak).T
 
@@ -178,10 +192,16 @@ t0 = time.perf_counter()
 bc_result = train_bc(bc_policy, demos, bc_config, seed=seed, progress=False)
 bc_seconds = time.perf_counter() - t0
 best = bc_result.history[bc_result.best_epoch]
-save_checkpoint(bc_path, kind="bc", state={"policy": bc_policy.state_dict(), "history": bc_result.history,
-                                           "best_epoch": bc_result.best_epoch}, config=bc_config)
-print(f"BC: {bc_epochs} epochs in {bc_seconds:.0f} s; best epoch {bc_result.best_epoch}, "
-      f"validation MSE {best['val_mse']:.4f} (epoch 0: {bc_result.history[0]['val_mse']:.4f})")
+save_checkpoint(
+    bc_path,
+    kind="bc",
+    state={"policy": bc_policy.state_dict(), "history": bc_result.history, "best_epoch": bc_result.best_epoch},
+    config=bc_config,
+)
+print(
+    f"BC: {bc_epochs} epochs in {bc_seconds:.0f} s; best epoch {bc_result.best_epoch}, "
+    f"validation MSE {best['val_mse']:.4f} (epoch 0: {bc_result.history[0]['val_mse']:.4f})"
+)
 
 # %% [markdown]
 # ## InfoGAIL from the BC policy, the agent starting anywhere (the model of Fig. 6)
@@ -196,23 +216,36 @@ print(f"BC: {bc_epochs} epochs in {bc_seconds:.0f} s; best epoch {bc_result.best
 
 # %%
 gail_config = GAILConfig(
-    goal_pos=GOAL, spawn_radius=None, iterations=gail_iterations, num_envs=num_envs, n_steps=n_steps,
-    wgan=WGANConfig(batch_size=critic_batch, critic_iters=critic_iters, warmup_iters=warmup_iters,
-                    warmup_decrement=warmup_decrement, warmup_iterations=warmup_iterations),
+    goal_pos=GOAL,
+    spawn_radius=None,
+    iterations=gail_iterations,
+    num_envs=num_envs,
+    n_steps=n_steps,
+    wgan=WGANConfig(
+        batch_size=critic_batch,
+        critic_iters=critic_iters,
+        warmup_iters=warmup_iters,
+        warmup_decrement=warmup_decrement,
+        warmup_iterations=warmup_iterations,
+    ),
     trpo=TRPOConfig(fvp_subsample=0.1, value_epochs=value_epochs, cg_iters=cg_iters),
     checkpoint_every=25,
 )
 shutil.rmtree(gail_dir, ignore_errors=True)
 t0 = time.perf_counter()
-gail_models, gail_rows = train_gail(gail_config, demos, gail_dir, seed=seed, init_policy=bc_policy.state_dict(),
-                                    progress=False)
+gail_models, gail_rows = train_gail(
+    gail_config, demos, gail_dir, seed=seed, init_policy=bc_policy.state_dict(), progress=False
+)
 gail_seconds = time.perf_counter() - t0
 gail_policy = gail_models.policy
-print(f"InfoGAIL: {gail_iterations} iterations in {gail_seconds:.0f} s "
-      f"({gail_seconds / gail_iterations:.2f} s per iteration)")
+print(
+    f"InfoGAIL: {gail_iterations} iterations in {gail_seconds:.0f} s "
+    f"({gail_seconds / gail_iterations:.2f} s per iteration)"
+)
 axes = plot_gail_history(gail_rows)
-axes[0].figure.suptitle("InfoGAIL warm-started from BC: its rollouts (Goal0 at (5, 5), start anywhere) "
-                        "and its critic", fontsize=10)
+axes[0].figure.suptitle(
+    "InfoGAIL warm-started from BC: its rollouts (Goal0 at (5, 5), start anywhere) and its critic", fontsize=10
+)
 save_figure(axes[0].figure, figures_dir / "04_infogail_training.png")
 plt.show()
 
@@ -226,12 +259,18 @@ plt.show()
 # that outside the expert's cells both policies act more or less at random.
 
 # %%
-field_policies = {"infogail": torch_policy(gail_policy, deterministic=True),
-                  "bc": torch_policy(bc_policy, deterministic=True)}
-fields = {name: action_field(fn, 1, obs_type="image", continuous=True, seed=seed, goal_pos=GOAL)
-          for name, fn in field_policies.items()}
-titles = {"infogail": f"Our Fig. 6: InfoGAIL after {gail_iterations} iterations (start anywhere)",
-          "bc": f"Our Fig. 7: BC on {n_demos} demos (start within {spawn_radius})"}
+field_policies = {
+    "infogail": torch_policy(gail_policy, deterministic=True),
+    "bc": torch_policy(bc_policy, deterministic=True),
+}
+fields = {
+    name: action_field(fn, 1, obs_type="image", continuous=True, seed=seed, goal_pos=GOAL)
+    for name, fn in field_policies.items()
+}
+titles = {
+    "infogail": f"Our Fig. 6: InfoGAIL after {gail_iterations} iterations (start anywhere)",
+    "bc": f"Our Fig. 7: BC on {n_demos} demos (start within {spawn_radius})",
+}
 files = {"infogail": "04_quiver_infogail.png", "bc": "04_quiver_bc.png"}
 for name, field in fields.items():
     fig, ax = plt.subplots(figsize=(5.2, 5.4), layout="constrained")
@@ -265,17 +304,22 @@ pd.DataFrame({(name, part): agree[name][part] for name in agree for part in ("vi
 
 # %%
 def eval_policies():
-    return {"expert": expert_policy(seed=seed), "random": random_policy("continuous", seed=seed),
-            "bc": torch_policy(bc_policy, deterministic=False, seed=seed),
-            "bc_mean_action": torch_policy(bc_policy, deterministic=True),
-            "infogail": torch_policy(gail_policy, deterministic=False, seed=seed),
-            "infogail_mean_action": torch_policy(gail_policy, deterministic=True)}
+    return {
+        "expert": expert_policy(seed=seed),
+        "random": random_policy("continuous", seed=seed),
+        "bc": torch_policy(bc_policy, deterministic=False, seed=seed),
+        "bc_mean_action": torch_policy(bc_policy, deterministic=True),
+        "infogail": torch_policy(gail_policy, deterministic=False, seed=seed),
+        "infogail_mean_action": torch_policy(gail_policy, deterministic=True),
+    }
 
 
 layouts = {"spawn_within_3": spawn_radius, "spawn_anywhere": None}
 evaluation = {
-    where: {name: evaluate(fn, 1, n_eval, seed=EVAL_SEED + seed, goal_pos=GOAL, spawn_radius=radius).to_dict()
-            for name, fn in eval_policies().items()}
+    where: {
+        name: evaluate(fn, 1, n_eval, seed=EVAL_SEED + seed, goal_pos=GOAL, spawn_radius=radius).to_dict()
+        for name, fn in eval_policies().items()
+    }
     for where, radius in layouts.items()
 }
 pd.concat({where: pd.DataFrame(rows).T for where, rows in evaluation.items()}, axis=1)
@@ -290,8 +334,10 @@ pd.concat({where: pd.DataFrame(rows).T for where, rows in evaluation.items()}, a
 # %%
 for name, label in (("bc", "BC (Fig. 7)"), ("infogail", f"InfoGAIL after {gail_iterations} iterations (Fig. 6)")):
     a = agree[name]
-    print(f"{label}: mean cosine with the expert {a['visited']['mean_cos']:+.2f} on the expert's cells, "
-          f"{a['unvisited']['mean_cos']:+.2f} elsewhere (random agent: {agree['random']['unvisited']['mean_cos']:+.2f})")
+    print(
+        f"{label}: mean cosine with the expert {a['visited']['mean_cos']:+.2f} on the expert's cells, "
+        f"{a['unvisited']['mean_cos']:+.2f} elsewhere (random agent: {agree['random']['unvisited']['mean_cos']:+.2f})"
+    )
 print("paper: off the expert's cells both act about at random, i.e. a mean cosine near 0")
 print(f"expert (Fig. 5): {(gap_deg < 15).mean():.1%} of its actions lie within 15 deg of the bearing to the goal")
 
@@ -317,26 +363,61 @@ differs = {
 }
 results = {
     "notebook": NAME,
-    "parameters": {"seed": seed, "quick": quick, "n_demos": n_demos, "spawn_radius": spawn_radius,
-                   "gail_iterations": gail_iterations, "n_eval": n_eval, "n_field_layouts": n_field_layouts},
+    "parameters": {
+        "seed": seed,
+        "quick": quick,
+        "n_demos": n_demos,
+        "spawn_radius": spawn_radius,
+        "gail_iterations": gail_iterations,
+        "n_eval": n_eval,
+        "n_field_layouts": n_field_layouts,
+    },
     "settings": {
         "why": "CPU budget: 150 GAIL iterations and BC on 1000 demos in about 10 minutes on 2 cores",
-        "differs_from_reference": {k: {"ours": o, "reference": r, "source": s}
-                                   for k, (o, r, s) in differs.items() if o != r},
+        "differs_from_reference": {
+            k: {"ours": o, "reference": r, "source": s} for k, (o, r, s) in differs.items() if o != r
+        },
         "bc_config": config_to_dict(bc_config),
         "gail_config": config_to_dict(gail_config),
         "evaluation_layout_seed": EVAL_SEED + seed,
     },
-    "data": {"n_trajectories": demos.n_trajectories, "n_states": int(len(demos.actions)),
-             "mean_length": float(demos.lengths.mean()), "visited_cells": int((visited > 0).sum()),
-             "visited_counts": visited.tolist()},
-    "expert_distribution": {"median_gap_deg": float(np.median(gap_deg)),
-                            "frac_within_15deg": float((gap_deg < 15).mean()), "regions": peak},
-    "bc": {"best_epoch": bc_result.best_epoch, "best_val_loss": bc_result.best_val_loss,
-           "best_val_mse": best["val_mse"], "first_val_mse": bc_result.history[0]["val_mse"]},
-    "infogail": {"iterations": len(gail_rows),
-                 "history": [{k: r.get(k) for k in ("iteration", "episodes", "success_rate", "mean_length", "disc_acc",
-                                                    "disc_gap", "mean_reward", "kl")} for r in gail_rows]},
+    "data": {
+        "n_trajectories": demos.n_trajectories,
+        "n_states": int(len(demos.actions)),
+        "mean_length": float(demos.lengths.mean()),
+        "visited_cells": int((visited > 0).sum()),
+        "visited_counts": visited.tolist(),
+    },
+    "expert_distribution": {
+        "median_gap_deg": float(np.median(gap_deg)),
+        "frac_within_15deg": float((gap_deg < 15).mean()),
+        "regions": peak,
+    },
+    "bc": {
+        "best_epoch": bc_result.best_epoch,
+        "best_val_loss": bc_result.best_val_loss,
+        "best_val_mse": best["val_mse"],
+        "first_val_mse": bc_result.history[0]["val_mse"],
+    },
+    "infogail": {
+        "iterations": len(gail_rows),
+        "history": [
+            {
+                k: r.get(k)
+                for k in (
+                    "iteration",
+                    "episodes",
+                    "success_rate",
+                    "mean_length",
+                    "disc_acc",
+                    "disc_gap",
+                    "mean_reward",
+                    "kl",
+                )
+            }
+            for r in gail_rows
+        ],
+    },
     "quiver_cosines": {name: {"mean_cos": float(np.nanmean(field_cosines(f)))} for name, f in fields.items()},
     "agreement": agree,
     "evaluation": evaluation,

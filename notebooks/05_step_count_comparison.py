@@ -51,10 +51,10 @@ from visgail import paths
 from visgail.learn.checkpoint import load_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, PAPER_STEPS, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import load_gail_policy
-from visgail.studies.gallery import save_json
 from visgail.learn.nets import ImageEncoder, Policy
-from visgail.plots.policy import plot_step_distributions
 from visgail.plots.frames import save_figure
+from visgail.plots.policy import plot_step_distributions
+from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and leaves the other core to a parallel notebook
 NAME = "05_step_count_comparison"
@@ -81,14 +81,19 @@ bc_checkpoint = load_checkpoint(base_dir / checkpoints["bc"], expect_kind="bc")
 bc_policy = Policy(ImageEncoder(), discrete=False)
 bc_policy.load_state_dict(bc_checkpoint.state["policy"])
 gail_policy, gail_config = load_gail_policy(base_dir / checkpoints["infogail_run_dir"])
-print(f"BC from {checkpoints['bc']}; InfoGAIL from {checkpoints['infogail_run_dir']} "
-      f"({gail_config.iterations} iterations, Goal0 at {gail_config.goal_pos})")
+print(
+    f"BC from {checkpoints['bc']}; InfoGAIL from {checkpoints['infogail_run_dir']} "
+    f"({gail_config.iterations} iterations, Goal0 at {gail_config.goal_pos})"
+)
 
 
 def agents():
-    return {"expert": expert_policy(seed=seed), "random": random_policy("continuous", seed=seed),
-            "bc": torch_policy(bc_policy, deterministic=False, seed=seed),
-            "infogail": torch_policy(gail_policy, deterministic=False, seed=seed)}
+    return {
+        "expert": expert_policy(seed=seed),
+        "random": random_policy("continuous", seed=seed),
+        "bc": torch_policy(bc_policy, deterministic=False, seed=seed),
+        "infogail": torch_policy(gail_policy, deterministic=False, seed=seed),
+    }
 
 
 # %% [markdown]
@@ -99,8 +104,9 @@ def agents():
 
 # %%
 t0 = time.perf_counter()
-random_layouts = {name: evaluate(fn, 1, n_layouts, seed=EVAL_SEED + seed, max_steps=max_steps)
-                  for name, fn in agents().items()}
+random_layouts = {
+    name: evaluate(fn, 1, n_layouts, seed=EVAL_SEED + seed, max_steps=max_steps) for name, fn in agents().items()
+}
 print(f"{n_layouts} random layouts in {time.perf_counter() - t0:.0f} s")
 table = pd.DataFrame({name: r.to_dict() for name, r in random_layouts.items()}).T
 table["paper"] = [f"{PAPER_STEPS[n][0]:.2f} \u00b1 {PAPER_STEPS[n][1]:.2f}" for n in table.index]
@@ -116,8 +122,10 @@ table[["ours", "paper", "success_rate", "n"]]
 
 # %%
 t0 = time.perf_counter()
-fixed_layouts = {name: evaluate(fn, 1, n_fixed_layouts, seed=EVAL_SEED + seed, goal_pos=GOAL, max_steps=max_steps)
-                 for name, fn in agents().items()}
+fixed_layouts = {
+    name: evaluate(fn, 1, n_fixed_layouts, seed=EVAL_SEED + seed, goal_pos=GOAL, max_steps=max_steps)
+    for name, fn in agents().items()
+}
 print(f"{n_fixed_layouts} fixed-goal layouts in {time.perf_counter() - t0:.0f} s")
 fixed = pd.DataFrame({name: r.to_dict() for name, r in fixed_layouts.items()}).T
 fixed["paper"] = [f"{PAPER_STEPS[n][0]:.2f} \u00b1 {PAPER_STEPS[n][1]:.2f}" for n in fixed.index]
@@ -133,10 +141,20 @@ fixed[["ours", "paper", "success_rate", "n"]]
 
 # %%
 fig, axes = plt.subplots(1, 2, figsize=(12, 4), layout="constrained", sharey=True)
-plot_step_distributions({n: r.steps for n, r in random_layouts.items()}, axes[0], paper=PAPER_STEPS,
-                        cap=max_steps, title=f"random Game 1 layouts (n = {n_layouts})")
-plot_step_distributions({n: r.steps for n, r in fixed_layouts.items()}, axes[1], paper=PAPER_STEPS,
-                        cap=max_steps, title=f"Goal0 at (5, 5), start anywhere (n = {n_fixed_layouts})")
+plot_step_distributions(
+    {n: r.steps for n, r in random_layouts.items()},
+    axes[0],
+    paper=PAPER_STEPS,
+    cap=max_steps,
+    title=f"random Game 1 layouts (n = {n_layouts})",
+)
+plot_step_distributions(
+    {n: r.steps for n, r in fixed_layouts.items()},
+    axes[1],
+    paper=PAPER_STEPS,
+    cap=max_steps,
+    title=f"Goal0 at (5, 5), start anywhere (n = {n_fixed_layouts})",
+)
 fig.suptitle("Steps to reach Goal0 (episodes cut at the cap count the cap)", fontsize=11)
 save_figure(fig, figures_dir / "05_step_distributions.png")
 plt.show()
@@ -144,8 +162,13 @@ plt.show()
 # %%
 results = {
     "notebook": NAME,
-    "parameters": {"seed": seed, "quick": quick, "n_layouts": n_layouts, "n_fixed_layouts": n_fixed_layouts,
-                   "max_steps": max_steps},
+    "parameters": {
+        "seed": seed,
+        "quick": quick,
+        "n_layouts": n_layouts,
+        "n_fixed_layouts": n_fixed_layouts,
+        "max_steps": max_steps,
+    },
     **{name: r.to_dict() for name, r in random_layouts.items()},
     "fixed_goal": {name: r.to_dict() for name, r in fixed_layouts.items()},
     "paper": {name: {"mean": m, "std": s} for name, (m, s) in PAPER_STEPS.items()},
@@ -153,7 +176,7 @@ results = {
         "layouts": "top level: random Game 1 layouts; fixed_goal: Goal0 at (5, 5), the agent starting anywhere",
         "layout_seed": EVAL_SEED + seed,
         "actions": "expert with noise std 0.1; uniform random in [-1, 1]^2; BC and InfoGAIL sampled from "
-                   "their Gaussian policies",
+        "their Gaussian policies",
         "std": "population (ddof = 0)",
         "checkpoints": checkpoints,
         "infogail_iterations": gail_config.iterations,

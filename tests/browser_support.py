@@ -36,8 +36,14 @@ from visgail import paths
 CHROMIUM: Path = Path("/usr/bin/chromium")
 """Debian's chromium, as ``tools/install_chromium.sh`` installs it."""
 CHROMIUM_ARGS: tuple[str, ...] = (
-    "--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-    "--disable-sync", "--no-first-run", "--disable-quic", "--disable-dev-shm-usage",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+    "--disable-dev-shm-usage",
 )
 """RECIPES: without the background-networking flags Chromium keeps trying hosts it cannot reach."""
 LAB: Path = paths.ROOT / "tools" / "lab.py"
@@ -138,8 +144,9 @@ class LabServer:
 
     def api(self, path: str, method: str = "GET", timeout: float = 5.0) -> int:
         """HTTP status of ``method`` on ``/api/<path>`` (0 when the server does not answer)."""
-        req = urllib.request.Request(f"{self.url}/api/{path}", method=method,
-                                     headers={"Authorization": f"token {self.token}"})
+        req = urllib.request.Request(
+            f"{self.url}/api/{path}", method=method, headers={"Authorization": f"token {self.token}"}
+        )
         try:
             with urllib.request.urlopen(req, timeout=timeout) as resp:
                 return int(resp.status)
@@ -189,11 +196,23 @@ def start_lab(root: Path, tmp: Path, timeout: float = 60.0) -> LabServer:
     ``--expose-app`` so a test can reach ``window.jupyterapp``, and wait until it answers.
     The caller must ``stop()`` it."""
     port, token, log = free_port(), secrets.token_hex(16), tmp / "jupyter-lab.log"
-    cmd = [sys.executable, str(LAB), "--root-dir", str(root), "--port", str(port), "--token", token, "--expose-app",
-           "--", "--ServerApp.terminals_enabled=False"]
+    cmd = [
+        sys.executable,
+        str(LAB),
+        "--root-dir",
+        str(root),
+        "--port",
+        str(port),
+        "--token",
+        token,
+        "--expose-app",
+        "--",
+        "--ServerApp.terminals_enabled=False",
+    ]
     with open(log, "wb") as f:
-        process = subprocess.Popen(cmd, cwd=root, env=jupyter_env(tmp), stdout=f, stderr=subprocess.STDOUT,
-                                   stdin=subprocess.DEVNULL)
+        process = subprocess.Popen(
+            cmd, cwd=root, env=jupyter_env(tmp), stdout=f, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL
+        )
     server = LabServer(process, port, token, log)
     try:
         server.wait_ready(timeout)

@@ -32,8 +32,11 @@ def load(path: Path) -> dict:
 def clean_problems(path: Path) -> list[str]:
     nb, problems = load(path), []
     cells = nb["cells"]
-    dirty = [i for i, c in enumerate(cells) if c["cell_type"] == "code"
-             and (c.get("outputs") or c.get("execution_count") is not None)]
+    dirty = [
+        i
+        for i, c in enumerate(cells)
+        if c["cell_type"] == "code" and (c.get("outputs") or c.get("execution_count") is not None)
+    ]
     if dirty:
         problems.append(f"{path.name}: cells {dirty} have outputs or execution counts (strip them)")
     if "papermill" in nb["metadata"]:
@@ -70,12 +73,16 @@ def twin_problems(path: Path) -> list[str]:
         return [f"{path.name} has no py:percent twin {twin.name}: run `jupytext --sync {path}`"]
     want, got = (VERSION_LINE.sub("", t) for t in (twin_text(path), twin.read_text(encoding="utf-8")))
     if want != got:
-        return [f"{twin.name} is out of sync with {path.name}: run `jupytext --sync {path}` "
-                "(it updates the older file of the pair from the newer)"]
+        return [
+            f"{twin.name} is out of sync with {path.name}: run `jupytext --sync {path}` "
+            "(it updates the older file of the pair from the newer)"
+        ]
     return []
 
 
 def strip(*notebooks: Path) -> None:
     """Strip outputs the way the README says (``make strip`` runs the same nbstripout)."""
-    subprocess.run([str(Path(sys.executable).with_name("nbstripout")), "--extra-keys", STRIP_KEYS,
-                    *map(str, notebooks)], check=True)
+    subprocess.run(
+        [str(Path(sys.executable).with_name("nbstripout")), "--extra-keys", STRIP_KEYS, *map(str, notebooks)],
+        check=True,
+    )

@@ -68,14 +68,28 @@ def test_train_discriminator_follows_the_schedules():
     expert, policy = _toy(300)
     disc = _disc()
     wcfg = adv.WGANConfig()
-    stats = adv.train_discriminator(disc, adv.discriminator_optimizer(disc.parameters(), wcfg), expert, policy,
-                                    wcfg, iteration=0, rng=np.random.default_rng(0),
-                                    clip_params=disc.net.parameters())  # a one-shot generator
+    stats = adv.train_discriminator(
+        disc,
+        adv.discriminator_optimizer(disc.parameters(), wcfg),
+        expert,
+        policy,
+        wcfg,
+        iteration=0,
+        rng=np.random.default_rng(0),
+        clip_params=disc.net.parameters(),
+    )  # a one-shot generator
     assert stats["steps"] == 120 and {"loss", "gap", "acc"} <= stats.keys()
     assert max(p.abs().max().item() for p in disc.net.parameters()) <= wcfg.clip + 1e-9
     gcfg = adv.GANConfig(steps=3)
-    stats = adv.train_discriminator(disc, adv.discriminator_optimizer(disc.parameters(), gcfg), expert, policy,
-                                    gcfg, iteration=9, rng=np.random.default_rng(0))
+    stats = adv.train_discriminator(
+        disc,
+        adv.discriminator_optimizer(disc.parameters(), gcfg),
+        expert,
+        policy,
+        gcfg,
+        iteration=9,
+        rng=np.random.default_rng(0),
+    )
     assert stats["steps"] == 3 and {"loss", "acc_expert", "acc_policy"} <= stats.keys()
     assert [adv.critic_iterations(i) for i in range(8)] == [120, 100, 80, 60, 40, 20, 10, 10]
     with pytest.raises(ValueError, match="iteration"):
@@ -125,8 +139,11 @@ def test_minibatches_of_uint8_images_are_sampled_reproducibly():
 def test_discriminator_optimizer_steps_like_the_plain_optimizer(config):
     """The multi-tensor (foreach / fused) optimizers make the plain optimizer's updates."""
     nets = [_disc(0), _disc(0)]
-    plain = (torch.optim.RMSprop(nets[0].parameters(), lr=config.lr) if isinstance(config, adv.WGANConfig)
-             else torch.optim.Adam(nets[0].parameters(), lr=config.lr, betas=config.betas))
+    plain = (
+        torch.optim.RMSprop(nets[0].parameters(), lr=config.lr)
+        if isinstance(config, adv.WGANConfig)
+        else torch.optim.Adam(nets[0].parameters(), lr=config.lr, betas=config.betas)
+    )
     opts = [plain, adv.discriminator_optimizer(nets[1].parameters(), config)]
     obs, act = torch.randn(16, 4), torch.randn(16, 2)
     for _ in range(3):

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 import torch
 
+from visgail.env.datasets import DatasetMeta, ExpertDataset
 from visgail.learn.airl import (
     AIRLConfig,
     AIRLDiscriminator,
@@ -14,7 +15,6 @@ from visgail.learn.airl import (
     policy_log_probs,
     train_airl,
 )
-from visgail.env.datasets import DatasetMeta, ExpertDataset
 from visgail.learn.nets import FlatEncoder, Policy
 
 pytestmark = pytest.mark.usefixtures("one_thread")
@@ -40,8 +40,15 @@ def _dataset(lengths, successes) -> ExpertDataset:
     n = int(starts[-1])
     obs = np.arange(n, dtype=np.uint8).reshape(n, 1)  # row i holds i
     meta = DatasetMeta(1, "image", "continuous", len(lengths), 0, 0.1, None, None, 300)
-    return ExpertDataset(obs, np.zeros((n, 2), np.float32), np.zeros((n, 2), np.float32), starts,
-                         np.array(successes), tuple("m" for _ in lengths), meta)
+    return ExpertDataset(
+        obs,
+        np.zeros((n, 2), np.float32),
+        np.zeros((n, 2), np.float32),
+        starts,
+        np.array(successes),
+        tuple("m" for _ in lengths),
+        meta,
+    )
 
 
 def test_expert_transitions_follow_trajectories():

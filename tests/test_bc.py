@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 import torch
 
-from visgail.learn.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
 from visgail.env.datasets import generate_dataset
+from visgail.learn.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
 from visgail.learn.evaluate import evaluate, random_policy, torch_policy
 from visgail.learn.keypoints import CellKeypointEncoder
 from visgail.learn.nets import ImageEncoder, ManyHotEncoder, Policy

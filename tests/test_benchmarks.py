@@ -11,8 +11,23 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def test_bench_env_writes_its_json(tmp_path):
     out = tmp_path / "env.json"
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_env.py"), "--batches", "1", "8", "--repeats", "1",
-           "--repeat-seconds", "0.05", "--warmup-seconds", "0.05", "--no-manyhot", "--no-minigrid", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        str(ROOT / "benchmarks" / "bench_env.py"),
+        "--batches",
+        "1",
+        "8",
+        "--repeats",
+        "1",
+        "--repeat-seconds",
+        "0.05",
+        "--warmup-seconds",
+        "0.05",
+        "--no-manyhot",
+        "--no-minigrid",
+        "--out",
+        str(out),
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     data = json.loads(out.read_text())
     assert set(data["frames_per_s"]) == {"1", "8"}
@@ -21,8 +36,23 @@ def test_bench_env_writes_its_json(tmp_path):
 
 def test_bench_train_writes_its_json(tmp_path):
     out = tmp_path / "train.json"
-    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_train.py"), "--threads", "1", "--num-envs", "2",
-           "--n-steps", "4", "--expert-trajectories", "5", "--repeats", "1", "--no-iteration-0", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        str(ROOT / "benchmarks" / "bench_train.py"),
+        "--threads",
+        "1",
+        "--num-envs",
+        "2",
+        "--n-steps",
+        "4",
+        "--expert-trajectories",
+        "5",
+        "--repeats",
+        "1",
+        "--no-iteration-0",
+        "--out",
+        str(out),
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=300)
     data = json.loads(out.read_text())
     assert data["iteration_s"] > 0 and data["floor_s"] > 0

@@ -135,8 +135,9 @@ def wait_for_step(page: Page, label: Locator, image: Locator, step: int, last: i
     ``src`` differs from ``old_src``. Returns the image's pixel fingerprint."""
     wait_for_caption(page, label, step, last, STEP_TIMEOUT_MS)
     try:
-        page.wait_for_function("([img, old]) => img.src && img.src !== old",
-                               arg=[image.element_handle(), old_src], timeout=STEP_TIMEOUT_MS)
+        page.wait_for_function(
+            "([img, old]) => img.src && img.src !== old", arg=[image.element_handle(), old_src], timeout=STEP_TIMEOUT_MS
+        )
     except PlaywrightTimeoutError:
         pytest.fail(f"the label reached step {step} but the image src did not change in {STEP_TIMEOUT_MS} ms")
     return image.evaluate(PIXELS)
@@ -145,11 +146,16 @@ def wait_for_step(page: Page, label: Locator, image: Locator, step: int, last: i
 def wait_for_caption(page: Page, label: Locator, step: int, last: int, timeout_ms: int) -> None:
     """Wait until the label reads ``"Step <step>/<last> | ..."``; fail naming what it reads."""
     try:
-        page.wait_for_function("([el, prefix]) => el.textContent.trim().startsWith(prefix)",
-                               arg=[label.element_handle(), f"Step {step}/{last} |"], timeout=timeout_ms)
+        page.wait_for_function(
+            "([el, prefix]) => el.textContent.trim().startsWith(prefix)",
+            arg=[label.element_handle(), f"Step {step}/{last} |"],
+            timeout=timeout_ms,
+        )
     except PlaywrightTimeoutError:
-        pytest.fail(f"after {timeout_ms} ms the viewer's label reads {label.inner_text()!r}, "
-                    f"expected 'Step {step}/{last} | ...' (did the kernel redraw?)")
+        pytest.fail(
+            f"after {timeout_ms} ms the viewer's label reads {label.inner_text()!r}, "
+            f"expected 'Step {step}/{last} | ...' (did the kernel redraw?)"
+        )
 
 
 def open_and_run(page: Page, server: LabServer) -> None:
@@ -242,6 +248,8 @@ def test_notebook_01_runs_in_jupyterlab_and_the_viewer_steps(lab):
     result = json.loads((out / "results" / f"{NAME}.json").read_text())
     assert result["parameters"]["quick"] is True and result["rollout"]["steps"] == last
     assert sorted(p.name for p in (out / "figures").iterdir()) == [
-        "01_expert_rollout.png", "01_game_gallery.png", "01_manyhot_channels.png",
+        "01_expert_rollout.png",
+        "01_game_gallery.png",
+        "01_manyhot_channels.png",
     ]
     assert committed_state() == before, "the browser run wrote into the repository"

@@ -30,7 +30,9 @@ def test_round_trip_restores_weights_config_and_metrics(tmp_path):
     pol = _policy(0)
     metrics = [{"loss": np.float64(0.5), "step": np.int64(3)}, {"loss": 0.25, "step": 4}]
     path = save_checkpoint(
-        tmp_path / "sub" / "bc.pt", kind="bc", config=GANConfig(lr=1e-3),
+        tmp_path / "sub" / "bc.pt",
+        kind="bc",
+        config=GANConfig(lr=1e-3),
         state={"policy": pol.state_dict(), "metrics": metrics, "iteration": 7, "name": "x", "shape": (2, 3)},
     )
     got = load_checkpoint(path, expect_kind="bc")
@@ -131,8 +133,14 @@ def test_corrupt_truncated_and_foreign_files_are_rejected(tmp_path):
     assert "weights-only" in msg
     msg = _bad(tmp_path, "gail.pt", lambda p: save_checkpoint(p, kind="gail", state={}))
     assert "'gail'" in msg and "'bc'" in msg
-    newer = {"format": ck.FORMAT, "version": ck.VERSION + 1, "kind": "bc", "config_type": None, "config": None,
-             "state": {}}
+    newer = {
+        "format": ck.FORMAT,
+        "version": ck.VERSION + 1,
+        "kind": "bc",
+        "config_type": None,
+        "config": None,
+        "state": {},
+    }
     assert "version" in _bad(tmp_path, "newer.pt", lambda p: torch.save(newer, p))
     with pytest.raises(CheckpointError, match="no checkpoint at"):
         load_checkpoint(tmp_path / "missing.pt")

@@ -59,9 +59,8 @@ def test_field_dict_round_trips_and_plots(runs):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from visgail.studies.action_field import action_field
-    from visgail.studies.action_field import field_cosines
     from visgail.plots.policy import plot_action_field
+    from visgail.studies.action_field import action_field, field_cosines
 
     d = runs["dagger"]["field"]
     f = field_from_dict(json.loads(json.dumps(d)))
@@ -139,15 +138,15 @@ def test_grid_symmetries_are_exact_in_the_renderer():
 def test_dihedral_augment_transforms_labels_with_the_layout():
     """Noiseless continuous demos towards Goal0 at (5, 5): in every copy the action is the
     expert's heading towards the transformed goal from the transformed position."""
-    from visgail.learn.augment import dihedral_augment
     from visgail.env.datasets import generate_dataset
+    from visgail.learn.augment import dihedral_augment
 
     d = generate_dataset(1, 6, obs_type="image", action_type="continuous", seed=0, goal_pos=(5, 5), noise_std=0.0)
     a = dihedral_augment(d)
     n = len(d.actions)
     assert len(a.actions) == 8 * n and a.n_trajectories == 8 * d.n_trajectories and a.episode_starts[-1] == 8 * n
     k = 0
-    for t in (False, True):
+    for _transpose in (False, True):  # Goal0 at (5, 5) is its own transpose
         for fx in (False, True):
             for fy in (False, True):
                 g = np.array([5.0, 5.0])
@@ -157,4 +156,4 @@ def test_dihedral_augment_transforms_labels_with_the_layout():
                 want = diff / np.maximum(np.linalg.norm(diff, axis=1, keepdims=True), 1)
                 np.testing.assert_allclose(a.actions[rows], want, atol=1e-5)
                 k += 1
-    np.testing.assert_array_equal(a.observations[n:2 * n], d.observations[:, ::-1])  # copy 1: flip y
+    np.testing.assert_array_equal(a.observations[n : 2 * n], d.observations[:, ::-1])  # copy 1: flip y

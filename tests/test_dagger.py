@@ -5,9 +5,9 @@ import numpy as np
 import pytest
 import torch
 
+from visgail.env.datasets import generate_dataset
 from visgail.learn.bc import BCConfig, train_bc
 from visgail.learn.dagger import DAggerConfig, collect_labelled, concat_datasets, train_dagger
-from visgail.env.datasets import generate_dataset
 from visgail.learn.evaluate import evaluate, torch_policy
 from visgail.learn.keypoints import CellKeypointEncoder
 from visgail.learn.nets import Policy
@@ -26,16 +26,29 @@ def test_collect_labels_every_visited_state_with_the_expert():
     demos = _demos(5, "continuous", goal_pos=GOAL)
     torch.manual_seed(0)
     policy = Policy(CellKeypointEncoder(), discrete=False)
-    new = collect_labelled(policy, demos, game=1, obs_type="image", action_type="continuous", num_envs=6, n_steps=7,
-                           beta=0.5, seed=123, rng=np.random.default_rng(0), goal_pos=GOAL)
+    new = collect_labelled(
+        policy,
+        demos,
+        game=1,
+        obs_type="image",
+        action_type="continuous",
+        num_envs=6,
+        n_steps=7,
+        beta=0.5,
+        seed=123,
+        rng=np.random.default_rng(0),
+        goal_pos=GOAL,
+    )
     assert len(new.actions) == 6 * 7 == len(new.observations) == new.episode_starts[-1]
     d = np.array(GOAL, np.float64) - new.positions
     want = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1.0)
     np.testing.assert_allclose(new.actions, want, atol=1e-5)
     assert new.n_trajectories == len(new.missions) == len(new.successes) >= 6
     agg = concat_datasets(demos, new)
-    assert len(agg.actions) == len(demos.actions) + 42 and agg.n_trajectories == demos.n_trajectories + new.n_trajectories
-    np.testing.assert_array_equal(agg.observations[len(demos.actions):], new.observations)
+    assert (
+        len(agg.actions) == len(demos.actions) + 42 and agg.n_trajectories == demos.n_trajectories + new.n_trajectories
+    )
+    np.testing.assert_array_equal(agg.observations[len(demos.actions) :], new.observations)
 
 
 def test_train_dagger_adds_exactly_its_labels_each_round():
@@ -58,8 +71,9 @@ def test_dagger_improves_on_bc():
     policy = Policy(CellKeypointEncoder(), discrete=True)
     train_bc(policy, demos, BCConfig(epochs=40, batch_size=64, lr=1e-3, lr_decay=1.0), seed=0, progress=False)
     before = evaluate(torch_policy(policy, deterministic=False, seed=0), 1, 100, action_type="discrete")
-    cfg = DAggerConfig(rounds=3, num_envs=30, n_steps=20, bc=BCConfig(epochs=20, batch_size=64, lr=1e-3, lr_decay=1.0),
-                       eval_layouts=0)
+    cfg = DAggerConfig(
+        rounds=3, num_envs=30, n_steps=20, bc=BCConfig(epochs=20, batch_size=64, lr=1e-3, lr_decay=1.0), eval_layouts=0
+    )
     train_dagger(policy, demos, cfg, game=1, obs_type="image", action_type="discrete", seed=0, progress=False)
     after = evaluate(torch_policy(policy, deterministic=False, seed=0), 1, 100, action_type="discrete")
     assert after.mean < 0.5 * before.mean and after.success_rate >= before.success_rate

@@ -28,7 +28,8 @@ def test_same_seed_same_data_other_seed_other_data(small):
     assert np.array_equal(again.observations, small.observations)
     assert np.array_equal(again.actions, small.actions)
     assert not np.array_equal(other.episode_starts, small.episode_starts) or not np.array_equal(
-        other.observations, small.observations)
+        other.observations, small.observations
+    )
 
 
 def test_trajectories_replay_in_the_env(small):

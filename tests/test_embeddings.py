@@ -11,16 +11,6 @@ import torch
 from matplotlib.axes import Axes
 
 from visgail.env.datasets import generate_dataset
-from visgail.studies.embeddings import (
-    EXPERT,
-    POLICY,
-    embedding_map,
-    encode,
-    expert_states,
-    neighbour_agreement,
-    policy_states,
-    tsne_2d,
-)
 from visgail.learn.gail import GAILConfig, build_policy
 from visgail.learn.nets import FlatEncoder, ImageEncoder, ManyHotEncoder
 from visgail.plots.training import (
@@ -33,6 +23,16 @@ from visgail.plots.training import (
     plot_episode_length,
     plot_goals_per_layout,
     plot_steps_comparison,
+)
+from visgail.studies.embeddings import (
+    EXPERT,
+    POLICY,
+    embedding_map,
+    encode,
+    expert_states,
+    neighbour_agreement,
+    policy_states,
+    tsne_2d,
 )
 
 MANYHOT = GAILConfig(obs_type="manyhot", action_type="discrete", manyhot_layers=2)
@@ -138,18 +138,40 @@ def test_embedding_map_end_to_end():
     assert m.labels.tolist() == [EXPERT] * 30 + [POLICY] * 30
     assert m.agreement_features == 1.0 and m.agreement_map > 0.95
     s = m.summary()
-    assert s == {"n_expert": 30, "n_policy": 30, "embedding_dim": 8, "k": 5,
-                 "agreement_map": m.agreement_map, "agreement_features": 1.0}
+    assert s == {
+        "n_expert": 30,
+        "n_policy": 30,
+        "embedding_dim": 8,
+        "k": 5,
+        "agreement_map": m.agreement_map,
+        "agreement_features": 1.0,
+    }
     with pytest.raises(ValueError, match="expert and policy"):
         embedding_map(FlatEncoder(8), x[:0], x, seed=0)
 
 
 # -- plots -----------------------------------------------------------------------------
 ROWS = [
-    {"iteration": 0, "disc_acc": 0.6, "disc_acc_expert": 0.7, "disc_acc_policy": 0.5, "disc_loss": -0.01,
-     "episodes": 0.0, "mean_length": None, "success_rate": None},
-    {"iteration": 1, "disc_acc": 0.9, "disc_acc_expert": 1.0, "disc_acc_policy": 0.8, "disc_loss": -0.02,
-     "episodes": 4.0, "mean_length": 12.5, "success_rate": 0.5},
+    {
+        "iteration": 0,
+        "disc_acc": 0.6,
+        "disc_acc_expert": 0.7,
+        "disc_acc_policy": 0.5,
+        "disc_loss": -0.01,
+        "episodes": 0.0,
+        "mean_length": None,
+        "success_rate": None,
+    },
+    {
+        "iteration": 1,
+        "disc_acc": 0.9,
+        "disc_acc_expert": 1.0,
+        "disc_acc_policy": 0.8,
+        "disc_loss": -0.02,
+        "episodes": 4.0,
+        "mean_length": 12.5,
+        "success_rate": 0.5,
+    },
 ]
 
 
@@ -191,8 +213,10 @@ def test_plots_return_axes_and_write_nothing(tmp_path, monkeypatch):
     pts, labels = blobs(5, 2, gap=4.0)
     assert plot_embedding_map(pts, labels, axes[3]) is axes[3]
     assert [t.get_text() for t in axes[3].get_legend().get_texts()] == ["expert (5)", "policy (5)"]
-    ours = {"expert": {"mean": 5.0, "std": 2.0, "success_rate": 1.0},
-            "model": {"mean": 200.0, "std": 90.0, "success_rate": 0.4}}
+    ours = {
+        "expert": {"mean": 5.0, "std": 2.0, "success_rate": 1.0},
+        "model": {"mean": 200.0, "std": 90.0, "success_rate": 0.4},
+    }
     bars = plot_steps_comparison(ours, {"expert": (5.39, 1.87)})
     heights = sorted(round(p.get_height(), 2) for p in bars.patches)
     assert heights == [5.0, 5.39, 200.0]

@@ -18,8 +18,12 @@ def make(n, obs_type="image", action_type="continuous", **kw):
 
 def make_vec(n, num, obs_type="image", action_type="continuous", **kw):
     return gym.make_vec(
-        visgail.GAMES[n], num_envs=num, vectorization_mode="vector_entry_point",
-        obs_type=obs_type, action_type=action_type, **kw,
+        visgail.GAMES[n],
+        num_envs=num,
+        vectorization_mode="vector_entry_point",
+        obs_type=obs_type,
+        action_type=action_type,
+        **kw,
     )
 
 
@@ -101,7 +105,12 @@ def test_truncation_at_the_cap():
     world = env.unwrapped.world
     x, y = world.agent[0].astype(int)
     # shuttle between the start and a neighbour that is not the goal: never succeeds
-    for a, back, (dx, dy) in ((0, 2, (-1, 0)), (2, 0, (1, 0)), (1, 3, (0, -1)), (3, 1, (0, 1))):
+    for a, back, (dx, dy) in (  # noqa: B007 (a and back are used after the break)
+        (0, 2, (-1, 0)),
+        (2, 0, (1, 0)),
+        (1, 3, (0, -1)),
+        (3, 1, (0, 1)),
+    ):
         if 0 <= x + dx < 10 and 0 <= y + dy < 10 and not world.region[0, y + dy, x + dx]:
             break
     for t in range(7):

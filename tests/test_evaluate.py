@@ -77,7 +77,10 @@ def test_deterministic_given_seed_and_layout_options_pass_through():
 def test_torch_policy_wrapper():
     torch.manual_seed(0)
     obs = gym.make_vec(
-        visgail.GAMES[1], num_envs=6, vectorization_mode="vector_entry_point", obs_type="manyhot",
+        visgail.GAMES[1],
+        num_envs=6,
+        vectorization_mode="vector_entry_point",
+        obs_type="manyhot",
         action_type="discrete",
     ).reset(seed=0)[0]
     disc = Policy(ManyHotEncoder(obs.shape[-1]), discrete=True)
@@ -91,8 +94,9 @@ def test_torch_policy_wrapper():
     acts = torch_policy(wide, deterministic=False, seed=0, batch_size=16)(img)
     assert acts.dtype == np.float32 and acts.shape == (40, 2)
     assert np.abs(acts).max() == 1.0 and (np.abs(acts) == 1.0).any()  # clipped into the action box
-    res = evaluate(torch_policy(disc, deterministic=False), 1, 5, obs_type="manyhot", action_type="discrete",
-                   max_steps=10)
+    res = evaluate(
+        torch_policy(disc, deterministic=False), 1, 5, obs_type="manyhot", action_type="discrete", max_steps=10
+    )
     assert isinstance(res, EvalResult) and res.n == 5 and (res.steps <= 10).all()
 
 

@@ -13,8 +13,12 @@ N_LAYOUTS = 1000
 def first_episodes(n, action_type, noise_std, num=N_LAYOUTS, seed=0, **kw):
     """Optimal moves, steps taken and success of the first episode of each world."""
     venv = gym.make_vec(
-        visgail.GAMES[n], num_envs=num, vectorization_mode="vector_entry_point",
-        obs_type="manyhot", action_type=action_type, **kw,
+        visgail.GAMES[n],
+        num_envs=num,
+        vectorization_mode="vector_entry_point",
+        obs_type="manyhot",
+        action_type=action_type,
+        **kw,
     )
     venv.reset(seed=seed)
     world = find_world(venv)
@@ -95,8 +99,13 @@ def test_expert_refuses_foreign_envs_and_bad_noise():
 
 
 def test_conditional_rules_long_route_visits_the_far_corner():
-    venv = gym.make_vec(visgail.GAMES[4], num_envs=200, vectorization_mode="vector_entry_point",
-                        obs_type="manyhot", action_type="discrete")
+    venv = gym.make_vec(
+        visgail.GAMES[4],
+        num_envs=200,
+        vectorization_mode="vector_entry_point",
+        obs_type="manyhot",
+        action_type="discrete",
+    )
     venv.reset(seed=0)
     world = find_world(venv)
     red = world.n_waypoints == 1
@@ -108,4 +117,5 @@ def test_conditional_rules_long_route_visits_the_far_corner():
         corner = layout.waypoints[0]
         assert corner in corners
         assert abs(corner[0] - g0[0]) + abs(corner[1] - g0[1]) == max(
-            abs(c[0] - g0[0]) + abs(c[1] - g0[1]) for c in corners)
+            abs(c[0] - g0[0]) + abs(c[1] - g0[1]) for c in corners
+        )

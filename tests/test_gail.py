@@ -9,17 +9,21 @@ import numpy as np
 import pytest
 import torch
 
+from visgail.env.datasets import generate_dataset
 from visgail.learn.absorbing import absorbing_value, add_absorbing_bonus, with_absorbing
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.airl import AIRLConfig
 from visgail.learn.checkpoint import CheckpointError, save_checkpoint
-from visgail.env.datasets import generate_dataset
 from visgail.learn.gail import GAILConfig, load_gail_policy, train_gail
 from visgail.learn.rollout import RolloutBatch
 from visgail.learn.trpo import gae
 
 TINY = GAILConfig(
-    iterations=4, num_envs=2, n_steps=6, max_steps=20, checkpoint_every=2,
+    iterations=4,
+    num_envs=2,
+    n_steps=6,
+    max_steps=20,
+    checkpoint_every=2,
     wgan=WGANConfig(warmup_iters=3, warmup_decrement=1, warmup_iterations=2, critic_iters=2, batch_size=32),
 )
 
@@ -109,8 +113,9 @@ AIRL = dataclasses.replace(NEAR, discriminator="airl", airl=AIRLConfig(batch_siz
 
 @pytest.fixture(scope="module")
 def near_expert():
-    return generate_dataset(1, 10, obs_type="image", action_type="continuous", seed=0, goal_pos=(5, 5),
-                            spawn_radius=1.5, max_steps=20)
+    return generate_dataset(
+        1, 10, obs_type="image", action_type="continuous", seed=0, goal_pos=(5, 5), spawn_radius=1.5, max_steps=20
+    )
 
 
 @pytest.mark.parametrize("config", [ABSORBING, AIRL], ids=["absorbing", "airl"])
@@ -161,7 +166,7 @@ def test_absorbing_samples_are_added_once_per_successful_end(near_expert, tmp_pa
     zero = lambda obs: (obs == 0).all(axis=tuple(range(1, obs.ndim)))  # noqa: E731
     assert not zero(near_expert.observations).any()  # no real frame looks like s_abs
     goals = 0
-    for ((e_obs, e_act), (p_obs, p_act)), row in zip(seen, rows):
+    for ((e_obs, e_act), (p_obs, _p_act)), row in zip(seen, rows):
         n_real = len(near_expert.observations)
         assert len(e_obs) == n_real + near_expert.successes.sum()
         assert zero(e_obs[n_real:]).all() and not zero(e_obs[:n_real]).any()
@@ -179,10 +184,18 @@ def _batch(terminated: np.ndarray, truncated: np.ndarray) -> RolloutBatch:
     idx = np.argwhere(terminated | truncated)
     k = len(idx)
     return RolloutBatch(
-        obs=np.zeros((t, n, 1)), actions=np.zeros((t, n, 2), np.float32), log_probs=np.zeros((t, n), np.float32),
-        rewards=terminated.astype(float), terminated=terminated, truncated=truncated, next_obs=np.zeros((n, 1)),
-        final_obs=np.zeros((k, 1)), final_index=idx.astype(np.int64), episode_returns=np.zeros(k),
-        episode_lengths=np.ones(k, np.int64), episode_terminated=terminated[idx[:, 0], idx[:, 1]],
+        obs=np.zeros((t, n, 1)),
+        actions=np.zeros((t, n, 2), np.float32),
+        log_probs=np.zeros((t, n), np.float32),
+        rewards=terminated.astype(float),
+        terminated=terminated,
+        truncated=truncated,
+        next_obs=np.zeros((n, 1)),
+        final_obs=np.zeros((k, 1)),
+        final_index=idx.astype(np.int64),
+        episode_returns=np.zeros(k),
+        episode_lengths=np.ones(k, np.int64),
+        episode_terminated=terminated[idx[:, 0], idx[:, 1]],
         episode_successes=terminated[idx[:, 0], idx[:, 1]],
     )
 
@@ -269,8 +282,10 @@ def test_absorbing_wgan_critic_leaves_an_unclipped_shared_encoder_to_trpo(near_e
 def test_disc_trains_encoder_false_leaves_the_shared_encoder_to_trpo(near_expert):
     from visgail.learn.gail import build_models
 
-    for config in (dataclasses.replace(NEAR, disc_trains_encoder=False),
-                   dataclasses.replace(AIRL, disc_trains_encoder=False)):
+    for config in (
+        dataclasses.replace(NEAR, disc_trains_encoder=False),
+        dataclasses.replace(AIRL, disc_trains_encoder=False),
+    ):
         models = build_models(config, (53, 53, 3), seed=0)
         assert models.disc.encoder.encoder is models.policy.encoder and models.disc.encoder.detach
     models = build_models(NEAR, (53, 53, 3), seed=0)

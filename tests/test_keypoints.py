@@ -3,8 +3,8 @@
 import pytest
 import torch
 
-from visgail.studies.action_field import layout_with_agent_everywhere
 from visgail.learn.keypoints import CellKeypointEncoder
+from visgail.studies.action_field import layout_with_agent_everywhere
 
 
 def test_shapes_and_range():

@@ -11,8 +11,8 @@ import pytest
 import torch
 
 import visgail
-from visgail.learn.evaluate import evaluate, random_policy
 from visgail.env.expert import find_world
+from visgail.learn.evaluate import evaluate, random_policy
 from visgail.studies.multitask import (
     ALL_GAMES,
     TASK_DIM,
@@ -27,8 +27,13 @@ from visgail.studies.multitask import (
 
 
 def _world(game: int, n: int = 8, seed: int = 3):
-    env = gym.make_vec(visgail.GAMES[game], num_envs=n, vectorization_mode="vector_entry_point",
-                       obs_type="image", action_type="discrete")
+    env = gym.make_vec(
+        visgail.GAMES[game],
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        obs_type="image",
+        action_type="discrete",
+    )
     env.reset(seed=seed)
     return env, find_world(env)
 
@@ -113,8 +118,17 @@ def test_tiny_multitask_agent_beats_random(one_thread, tmp_path, monkeypatch):
     """Games 7 and 11 need the task vector (the corner, the half): one network, trained
     on both, must beat the random agent on each."""
     monkeypatch.setattr(visgail.paths, "DATA", tmp_path)
-    config = MultiTaskConfig(games=(7, 11), n_trajectories=30, epochs=15, dagger_rounds=1, dagger_envs=8,
-                             dagger_steps=10, dagger_epochs=3, keypoints=4, batch_size=32)
+    config = MultiTaskConfig(
+        games=(7, 11),
+        n_trajectories=30,
+        epochs=15,
+        dagger_rounds=1,
+        dagger_envs=8,
+        dagger_steps=10,
+        dagger_epochs=3,
+        keypoints=4,
+        batch_size=32,
+    )
     policy, history = train_multitask(config, seed=0, progress=False)
     assert history[-1]["train_loss"] < history[0]["train_loss"]
     assert history[-1]["samples"] > history[0]["samples"]  # DAgger added labels

@@ -18,7 +18,6 @@ from notebook_runner import assert_valid_png, run_notebook, stream_text
 from notebook_runner import committed_outputs as shared_committed_outputs
 
 import visgail
-from visgail.studies.gallery import PAPER_GAME1_EXPERT_STEPS, episode_steps, evaluate_expert, sample_game, save_json
 from visgail.plots.frames import (
     format_action,
     plot_frame,
@@ -29,6 +28,7 @@ from visgail.plots.frames import (
     strip_steps,
     wrap,
 )
+from visgail.studies.gallery import PAPER_GAME1_EXPERT_STEPS, episode_steps, evaluate_expert, sample_game, save_json
 
 NAME = "01_environment_rendering"
 FIGURES = ("01_game_gallery.png", "01_manyhot_channels.png", "01_expert_rollout.png")
@@ -130,7 +130,14 @@ def test_evaluate_expert_summary_and_errors():
     assert s.success_rate == 1.0 and s.steps_mean == pytest.approx(steps.mean())
     assert s.steps_std == pytest.approx(steps.std(ddof=0))
     assert set(s.as_dict()) == {
-        "game", "action_type", "noise_std", "n_layouts", "success_rate", "steps_mean", "steps_std", "optimal_mean",
+        "game",
+        "action_type",
+        "noise_std",
+        "n_layouts",
+        "success_rate",
+        "steps_mean",
+        "steps_std",
+        "optimal_mean",
     }
     assert PAPER_GAME1_EXPERT_STEPS == (5.39, 1.87)
     with pytest.raises(ValueError, match="action_type"):
@@ -199,8 +206,12 @@ def test_plot_helpers():
         plot_manyhot(s.manyhot[:, :, :2], s.objects)
     frames = np.zeros((4, 53, 53, 3), dtype=np.uint8)
     axes = plot_rollout_strip(frames, np.zeros((3, 2)), positions=np.zeros((4, 2)), final_note="goal reached")
-    assert [a.get_title() for a in axes] == ["t = 0\na = (+0.00, +0.00)", "t = 1\na = (+0.00, +0.00)",
-                                             "t = 2\na = (+0.00, +0.00)", "t = 3\ngoal reached"]
+    assert [a.get_title() for a in axes] == [
+        "t = 0\na = (+0.00, +0.00)",
+        "t = 1\na = (+0.00, +0.00)",
+        "t = 2\na = (+0.00, +0.00)",
+        "t = 3\ngoal reached",
+    ]
     plt.close(axes[0].figure)
     with pytest.raises(ValueError, match="one more frame"):
         plot_rollout_strip(frames, np.zeros((4, 2)))

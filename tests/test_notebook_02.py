@@ -16,8 +16,16 @@ FIGURES = ("02_fig3_discriminator.png", "02_episodes.png", "02_fig4_tsne.png", "
 RESULT = f"{NAME}.json"
 KEYS = {"notebook", "parameters", "settings", "expert_data", "encoders", "cartpole", "evaluation", "paper"}
 ENCODER_KEYS = {
-    "manyhot_layers", "run_dir", "iterations", "final_window", "final_disc_acc", "final_disc_acc_expert",
-    "final_disc_acc_policy", "final_disc_loss", "max_disc_acc", "tsne",
+    "manyhot_layers",
+    "run_dir",
+    "iterations",
+    "final_window",
+    "final_disc_acc",
+    "final_disc_acc_expert",
+    "final_disc_acc_policy",
+    "final_disc_loss",
+    "max_disc_acc",
+    "tsne",
 }
 TSNE_KEYS = {"n_expert", "n_policy", "embedding_dim", "k", "agreement_map", "agreement_features"}
 EVAL_KEYS = {"mean", "std", "success_rate", "n"}

@@ -20,8 +20,15 @@ FIGURES = ("03_training_curves.png", "03_tsne.png", "03_evaluation.png")
 RESULT = f"{NAME}.json"
 KEYS = {"notebook", "parameters", "settings", "run", "expert_data", "training", "tsne", "evaluation", "paper"}
 TRAINING_KEYS = {
-    "final_window", "first_disc_acc", "final_disc_acc", "final_disc_acc_expert", "final_disc_acc_policy",
-    "final_disc_loss", "final_mean_length", "final_goals_per_layout", "max_disc_acc",
+    "final_window",
+    "first_disc_acc",
+    "final_disc_acc",
+    "final_disc_acc_expert",
+    "final_disc_acc_policy",
+    "final_disc_loss",
+    "final_mean_length",
+    "final_goals_per_layout",
+    "max_disc_acc",
 }
 
 
@@ -61,7 +68,11 @@ def test_results_keys_settings_and_training(quick_run):
     assert changed["iterations"]["default"] == 150 and all(c["why"] for c in changed.values())
     cfg = res["settings"]["gail_config"]
     assert (cfg["obs_type"], cfg["action_type"], cfg["discriminator"], cfg["shared_encoder"]) == (
-        "image", "continuous", "wgan", True)
+        "image",
+        "continuous",
+        "wgan",
+        True,
+    )
     t = res["training"]
     assert set(t) == TRAINING_KEYS and t["final_window"] == 3
     for key in ("first_disc_acc", "final_disc_acc", "final_disc_acc_expert", "final_disc_acc_policy"):

@@ -73,13 +73,26 @@ def test_figures_are_valid_pngs(run04, name):
 
 @pytest.mark.notebook
 def test_results_keys_and_quick_parameters(res):
-    assert set(res) == {"notebook", "parameters", "settings", "data", "expert_distribution", "bc", "infogail",
-                        "quiver_cosines", "agreement", "evaluation", "checkpoints"}
+    assert set(res) == {
+        "notebook",
+        "parameters",
+        "settings",
+        "data",
+        "expert_distribution",
+        "bc",
+        "infogail",
+        "quiver_cosines",
+        "agreement",
+        "evaluation",
+        "checkpoints",
+    }
     assert res["notebook"] == NAME and res["parameters"]["quick"] is True
     assert {k: res["parameters"][k] for k in QUICK} == QUICK
     changed = res["settings"]["differs_from_reference"]
     assert changed["critic_batch"] == {"ours": 64, "reference": 500, "source": "InfoGAIL models.py"}
-    assert res["settings"]["gail_config"]["goal_pos"] == [5, 5] and res["settings"]["gail_config"]["spawn_radius"] is None
+    assert (
+        res["settings"]["gail_config"]["goal_pos"] == [5, 5] and res["settings"]["gail_config"]["spawn_radius"] is None
+    )
     assert len(res["infogail"]["history"]) == res["infogail"]["iterations"] == 2
 
 

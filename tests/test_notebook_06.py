@@ -11,8 +11,15 @@ import pytest
 from notebook_runner import assert_valid_png, committed_outputs, run_notebook
 
 NAME = "06_beyond_the_dagger_problem"
-FIGURES = ("06_reward_ablation.png", "06_reward_curves.png", "06_coverage_quivers.png", "06_coverage.png",
-           "06_probes.png", "06_target_agent.png", "06_multitask.png")
+FIGURES = (
+    "06_reward_ablation.png",
+    "06_reward_curves.png",
+    "06_coverage_quivers.png",
+    "06_coverage.png",
+    "06_probes.png",
+    "06_target_agent.png",
+    "06_multitask.png",
+)
 SECTIONS = ("reward_bias", "coverage", "probes", "target", "multitask")
 
 

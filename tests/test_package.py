@@ -41,8 +41,21 @@ def run(cmd: list[str], **kw) -> subprocess.CompletedProcess[str]:
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
     dist = tmp_path_factory.mktemp("dist")
-    run([sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist),
-         str(paths.ROOT)], cwd=dist)
+    run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "wheel",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            "-w",
+            str(dist),
+            str(paths.ROOT),
+        ],
+        cwd=dist,
+    )
     wheels = sorted(dist.glob("visgail-*.whl"))
     assert len(wheels) == 1, f"expected one visgail wheel, got {[w.name for w in wheels]}"
     return wheels[0]

@@ -25,8 +25,13 @@ def _errorbars(ax):
 
 def test_ci_bars_from_values_and_from_a_table(tmp_path):
     values = {"BC": [7.9, 8.4, 7.1, 9.0, 8.0], "DAgger": [6.9, 7.0, 6.6, 7.2, 6.8], "GAIL": [170, 150, 190, 160, 180]}
-    fig = plot_ci_bars(values, "mean_steps", reference_lines={"expert": 6.49, "uniform random": 190.0},
-                       title="Game 1", ylabel="steps to goal")
+    fig = plot_ci_bars(
+        values,
+        "mean_steps",
+        reference_lines={"expert": 6.49, "uniform random": 190.0},
+        title="Game 1",
+        ylabel="steps to goal",
+    )
     ax = fig.axes[0]
     bars = _bars(ax)
     assert len(bars) == 3
@@ -44,8 +49,12 @@ def test_ci_bars_from_values_and_from_a_table(tmp_path):
 
 
 def test_per_game_bars_and_the_95_percent_line():
-    rows = [{"variant": v, "game": g, "seed": s, "success_rate": min(1.0, 0.5 + 0.04 * g + 0.01 * s)}
-            for v in ("BC", "DAgger") for g in range(1, 12) for s in range(5)]
+    rows = [
+        {"variant": v, "game": g, "seed": s, "success_rate": min(1.0, 0.5 + 0.04 * g + 0.01 * s)}
+        for v in ("BC", "DAgger")
+        for g in range(1, 12)
+        for s in range(5)
+    ]
     ax = plot_per_game(rows, title="success per game").axes[0]
     bars = _bars(ax)
     assert len(bars) == 22
@@ -59,8 +68,11 @@ def test_per_game_bars_and_the_95_percent_line():
 
 
 def test_probe_bars_encoder_by_target():
-    rows = [{"seed": s, "encoder": e, "r2_agent": a + 0.01 * s, "r2_goal": g}
-            for s in range(3) for e, a, g in (("CNN, BC", 0.93, 0.99), ("pixels", 0.97, 0.97), ("noise", -3.0, 0.0))]
+    rows = [
+        {"seed": s, "encoder": e, "r2_agent": a + 0.01 * s, "r2_goal": g}
+        for s in range(3)
+        for e, a, g in (("CNN, BC", 0.93, 0.99), ("pixels", 0.97, 0.97), ("noise", -3.0, 0.0))
+    ]
     ax = plot_probe_r2(rows, title="probe").axes[0]
     bars = _bars(ax)
     assert len(bars) == 6
@@ -73,11 +85,16 @@ def test_probe_bars_encoder_by_target():
 
 
 def test_rounds_mean_line_and_band():
-    rows = [{"variant": v, "seed": s, "round": r, "success_rate": (0.2 if v == "DAgger" else 0.1) * r + 0.02 * s}
-            for v in ("DAgger", "BC + data") for s in range(5) for r in range(5)]
+    rows = [
+        {"variant": v, "seed": s, "round": r, "success_rate": (0.2 if v == "DAgger" else 0.1) * r + 0.02 * s}
+        for v in ("DAgger", "BC + data")
+        for s in range(5)
+        for r in range(5)
+    ]
     rows.append({"variant": "DAgger", "seed": 9, "round": 2, "success_rate": None})
-    ax = plot_rounds(rows, "success_rate", xlabel="DAgger round", ylabel="success rate",
-                     reference_lines={"expert": 1.0}).axes[0]
+    ax = plot_rounds(
+        rows, "success_rate", xlabel="DAgger round", ylabel="success rate", reference_lines={"expert": 1.0}
+    ).axes[0]
     lines = [line for line in ax.get_lines() if line.get_label() in ("DAgger", "BC + data")]
     assert len(lines) == 2
     np.testing.assert_allclose(lines[0].get_ydata(), 0.2 * np.arange(5) + 0.04)

@@ -8,10 +8,19 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pytest
 
-from visgail.studies.action_field import action_field
 from visgail.env.datasets import generate_dataset
+from visgail.plots.policy import (
+    moving_average,
+    plot_action_field,
+    plot_action_vs_bearing,
+    plot_direction_roses,
+    plot_expert_coverage,
+    plot_gail_history,
+    plot_step_distributions,
+)
 from visgail.studies.action_field import (
     REGIONS,
+    action_field,
     agreement,
     angle_gap,
     cosines,
@@ -22,15 +31,6 @@ from visgail.studies.action_field import (
     mean_actions_per_cell,
     region_of,
     visited_mask,
-)
-from visgail.plots.policy import (
-    moving_average,
-    plot_action_field,
-    plot_action_vs_bearing,
-    plot_direction_roses,
-    plot_expert_coverage,
-    plot_gail_history,
-    plot_step_distributions,
 )
 
 
@@ -53,8 +53,9 @@ def field():
 
 @pytest.fixture(scope="module")
 def demos():
-    return generate_dataset(1, 40, obs_type="manyhot", action_type="continuous", seed=0, goal_pos=(5, 5),
-                            spawn_radius=3, noise_std=0.0)
+    return generate_dataset(
+        1, 40, obs_type="manyhot", action_type="continuous", seed=0, goal_pos=(5, 5), spawn_radius=3, noise_std=0.0
+    )
 
 
 def test_expert_field_points_at_the_goal_with_unit_steps(field):
@@ -96,10 +97,12 @@ def test_agreement_by_hand():
     cos = np.array([1.0, 0.5, -1.0, np.nan, 0.9, -0.2])
     vis = np.array([True, True, True, True, False, False])
     out = agreement(cos, vis)
-    assert out["visited"] == pytest.approx({"mean_cos": 0.5 / 3, "frac_toward": 2 / 3, "frac_within_45": 1 / 3,
-                                            "n_cells": 3})
-    assert out["unvisited"] == pytest.approx({"mean_cos": 0.35, "frac_toward": 0.5, "frac_within_45": 0.5,
-                                              "n_cells": 2})
+    assert out["visited"] == pytest.approx(
+        {"mean_cos": 0.5 / 3, "frac_toward": 2 / 3, "frac_within_45": 1 / 3, "n_cells": 3}
+    )
+    assert out["unvisited"] == pytest.approx(
+        {"mean_cos": 0.35, "frac_toward": 0.5, "frac_within_45": 0.5, "n_cells": 2}
+    )
     with pytest.raises(ValueError, match="one shape"):
         agreement(cos, vis[:3])
 
@@ -133,8 +136,9 @@ def test_regions_and_angle_gaps_by_hand():
     pos = np.array([[2.0, 5.0], [8.0, 4.0], [5.0, 1.0], [4.0, 9.0], [5.0, 5.0], [3.0, 3.0]])
     assert region_of(pos, (5, 5)).tolist() == [0, 1, 2, 3, -1, 0]  # a diagonal tie goes to x
     assert REGIONS[0] == "left of goal"
-    np.testing.assert_allclose(angle_gap(np.radians([179.0, 10.0]), np.radians([-179.0, -10.0])),
-                               np.radians([2.0, 20.0]))
+    np.testing.assert_allclose(
+        angle_gap(np.radians([179.0, 10.0]), np.radians([-179.0, -10.0])), np.radians([2.0, 20.0])
+    )
 
 
 def test_mean_actions_per_cell(demos):
@@ -180,8 +184,17 @@ def test_plots_draw_and_leave_rcparams_alone(field, demos):
     assert [t.get_text() for t in ax.get_xticklabels()] == ["expert", "random"]
     assert len(ax.containers) == 3  # two of ours, one of the paper's
     plt.close(ax.figure)
-    rows = [{"iteration": float(i), "episodes": 4.0, "success_rate": None if i == 1 else 0.5, "mean_length": 5.0,
-             "disc_acc": 0.6, "disc_gap": 0.1 * i} for i in range(5)]
+    rows = [
+        {
+            "iteration": float(i),
+            "episodes": 4.0,
+            "success_rate": None if i == 1 else 0.5,
+            "mean_length": 5.0,
+            "disc_acc": 0.6,
+            "disc_gap": 0.1 * i,
+        }
+        for i in range(5)
+    ]
     axes = plot_gail_history(rows)
     assert len(axes) == 3 and len(axes[0].lines) == 2
     np.testing.assert_allclose(axes[0].lines[0].get_ydata(), [2.0, 0.0, 2.0, 2.0, 2.0])

@@ -13,8 +13,18 @@ from visgail.env.constants import Obj
 from visgail.env.datasets import expert_dataset
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.nets import ManyHotEncoder
-from visgail.studies.probes import (ALPHAS, ProbeBudget, cv_alphas, encoder_features, linear_probe, probe_data,
-                            probe_encoder, probe_features, probe_gail_run, run_probes)
+from visgail.studies.probes import (
+    ALPHAS,
+    ProbeBudget,
+    cv_alphas,
+    encoder_features,
+    linear_probe,
+    probe_data,
+    probe_encoder,
+    probe_features,
+    probe_gail_run,
+    run_probes,
+)
 
 
 def test_probe_data_hold_the_true_cells_and_split_by_layout():
@@ -90,16 +100,22 @@ def test_run_probes_quick_and_a_gail_run(one_thread, tmp_path):
     rows = out["rows"]
     assert out["budget"] == "quick" and 0 < out["cpu_s"] < 60
     assert [r["training"] for r in rows].count("bc") == 4 and [r["training"] for r in rows].count("random") == 4
-    assert {r["encoder"] for r in rows} >= {"CNN (paper), BC", "cell keypoints, random init", "image pixels",
-                                            "many-hot input", "given many-hot"}
+    assert {r["encoder"] for r in rows} >= {
+        "CNN (paper), BC",
+        "cell keypoints, random init",
+        "image pixels",
+        "many-hot input",
+        "given many-hot",
+    }
     for r in rows:
         assert r["seed"] == 0 and np.isfinite([r["r2_agent"], r["r2_goal"], r["cell_error_goal"]]).all()
     assert all(0.0 <= r["bc_val_acc"] <= 1.0 for r in rows if r["training"] == "bc")
     cfg = GAILConfig(obs_type="manyhot", action_type="discrete", iterations=1, num_envs=2, n_steps=8)
     expert = expert_dataset(1, 10, obs_type="manyhot", action_type="discrete", seed=0, progress=False)
     train_gail(cfg, expert, tmp_path / "gail", seed=0, progress=False)
-    tiny = ProbeBudget(n_layouts=60, cells_per_layout=3, n_folds=3, n_demos=10, cnn_epochs=1, manyhot_epochs=1,
-                       keypoint_epochs=1)
+    tiny = ProbeBudget(
+        n_layouts=60, cells_per_layout=3, n_folds=3, n_demos=10, cnn_epochs=1, manyhot_epochs=1, keypoint_epochs=1
+    )
     row = probe_gail_run(tmp_path / "gail", 0, tiny, label="GAIL tiny")
     assert row["encoder"] == "GAIL tiny" and row["training"] == "gail" and row["representation"] == "manyhot1"
     assert row["dim"] == 3200 and np.isfinite(row["r2_agent"])

@@ -20,8 +20,9 @@ def cells_with_colour(frame, colour, scale=1):
 
 @pytest.mark.parametrize("n", list(visgail.GAMES))
 def test_every_object_is_drawn_in_its_cell_and_nowhere_else(n):
-    venv = gym.make_vec(visgail.GAMES[n], num_envs=50, vectorization_mode="vector_entry_point",
-                        obs_type="image", action_type="discrete")
+    venv = gym.make_vec(
+        visgail.GAMES[n], num_envs=50, vectorization_mode="vector_entry_point", obs_type="image", action_type="discrete"
+    )
     frames, _ = venv.reset(seed=n)
     world = find_world(venv)
     state = world.manyhot()
@@ -75,8 +76,14 @@ def test_wrong_state_shape_is_refused():
 
 def test_incremental_frames_equal_a_fresh_render():
     """The vector env redraws only the agent's patch each step; it must equal a full render."""
-    venv = gym.make_vec(visgail.GAMES[3], num_envs=32, vectorization_mode="vector_entry_point",
-                        obs_type="image", action_type="continuous", max_steps=6)
+    venv = gym.make_vec(
+        visgail.GAMES[3],
+        num_envs=32,
+        vectorization_mode="vector_entry_point",
+        obs_type="image",
+        action_type="continuous",
+        max_steps=6,
+    )
     venv.reset(seed=1)
     world = find_world(venv)
     rng = np.random.default_rng(1)

@@ -75,8 +75,10 @@ def test_without_results_every_section_is_not_yet_run(tmp_path):
 def test_step_table_verdicts_follow_the_numbers(tmp_path):
     text = report(tmp_path, {"05_step_count_comparison": results_05()})
     assert "reproduced (mean within 25%: +0%)" in line(text, "expert, random layouts")
-    assert "| InfoGAIL needs more steps than random (random layouts) | 172.00 > 155.18 | 172.00 vs 155.18 | " \
-           "reproduced |" in text
+    assert (
+        "| InfoGAIL needs more steps than random (random layouts) | 172.00 > 155.18 | 172.00 vs 155.18 | "
+        "reproduced |" in text
+    )
     assert line(text, "expert < BC < random (random layouts)").endswith("| reproduced |")
     assert "not yet run" in text.split("## 4.2")[0]  # the other notebooks
 
@@ -140,15 +142,18 @@ def test_committed_report_is_generated_from_committed_results():
 def test_main_writes_the_report(tmp_path, capsys):
     shutil.copytree(paths.RESULTS, tmp_path / "results")
     out = tmp_path / "sub" / "R.md"
-    assert make_report.main(["--results", str(tmp_path / "results"), "--figures", str(paths.FIGURES),
-                             "--out", str(out)]) == 0
+    assert (
+        make_report.main(["--results", str(tmp_path / "results"), "--figures", str(paths.FIGURES), "--out", str(out)])
+        == 0
+    )
     assert out.read_text().startswith("# Reproduction report") and "wrote" in capsys.readouterr().out
     assert [p.name for p in out.parent.iterdir()] == ["R.md"]
 
 
 def test_manyhot_and_image_sections_read_notebooks_02_and_03(tmp_path):
-    enc = {k: {"final_disc_acc": acc, "tsne": {"agreement_map": 0.97}} for k, acc in (("1_layer", 0.95),
-                                                                                       ("2_layer", 0.62))}
+    enc = {
+        k: {"final_disc_acc": acc, "tsne": {"agreement_map": 0.97}} for k, acc in (("1_layer", 0.95), ("2_layer", 0.62))
+    }
     res02 = {
         "parameters": {"quick": False},
         "evaluation": {"gail_1_layer": row(250.0, success=0.2), "gail_2_layer": row(20.0, success=0.95)},

@@ -110,7 +110,9 @@ def cartpole_batch() -> RolloutBatch:
     torch.manual_seed(0)
     policy = Policy(FlatEncoder(4), discrete=True, act_dim=2)
     venv = make_sync_vec("CartPole-v1", 3)
-    batch, _ = collect_rollout(policy, venv, 60, state=start_rollout(venv, 0), generator=torch.Generator().manual_seed(0))
+    batch, _ = collect_rollout(
+        policy, venv, 60, state=start_rollout(venv, 0), generator=torch.Generator().manual_seed(0)
+    )
     venv.close()
     return batch
 

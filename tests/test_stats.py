@@ -30,8 +30,10 @@ def test_interval_shrinks_with_more_seeds():
 
 def test_interval_covers_the_true_mean_about_as_often_as_claimed():
     rng = np.random.default_rng(1)
-    hits = [(lambda c: c["lo"] <= 0.0 <= c["hi"])(bootstrap_ci(rng.normal(0.0, 1.0, 30), n_resamples=1000, seed=i))
-            for i in range(200)]
+    hits = [
+        (lambda c: c["lo"] <= 0.0 <= c["hi"])(bootstrap_ci(rng.normal(0.0, 1.0, 30), n_resamples=1000, seed=i))
+        for i in range(200)
+    ]
     # percentile intervals undercover a little at small n; nominal 0.95
     assert 0.88 <= np.mean(hits) <= 0.99
 
@@ -54,9 +56,16 @@ def test_numpy_fallback_agrees_with_scipy(monkeypatch):
     assert abs(via_numpy["hi"] - via_scipy["hi"]) < 0.05 * width
 
 
-@pytest.mark.parametrize(("values", "match"), [([1.0], "at least 2"), ([], "at least 2"),
-                                               ([1.0, float("nan")], "finite"), ([1.0, np.inf], "finite"),
-                                               ([[1.0, 2.0]], "1-D")])
+@pytest.mark.parametrize(
+    ("values", "match"),
+    [
+        ([1.0], "at least 2"),
+        ([], "at least 2"),
+        ([1.0, float("nan")], "finite"),
+        ([1.0, np.inf], "finite"),
+        ([[1.0, 2.0]], "1-D"),
+    ],
+)
 def test_bad_values_are_named(values, match):
     with pytest.raises(ValueError, match=f"values.*{match}|{match}.*values"):
         bootstrap_ci(values)
@@ -81,8 +90,12 @@ def test_ci_table_is_tidy_and_json_ready():
 
 
 def test_summarise_groups_per_seed_rows():
-    rows = [{"variant": v, "game": g, "seed": s, "success_rate": 0.1 * s + g}
-            for v in ("a", "b") for g in (1, 2) for s in range(4)]
+    rows = [
+        {"variant": v, "game": g, "seed": s, "success_rate": 0.1 * s + g}
+        for v in ("a", "b")
+        for g in (1, 2)
+        for s in range(4)
+    ]
     rows.append({"variant": "a", "game": 1, "seed": 9, "success_rate": None})  # not measured: skipped
     out = summarise(rows, ("variant", "game"), "success_rate")
     assert [(r["variant"], r["game"], r["n"]) for r in out] == [("a", 1, 4), ("a", 2, 4), ("b", 1, 4), ("b", 2, 4)]

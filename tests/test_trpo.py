@@ -6,7 +6,6 @@ import torch
 from torch import nn
 from torch.distributions import Categorical, Independent, Normal, kl_divergence
 
-from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
 from visgail.learn.natural_gradient import (
     conjugate_gradient,
     fisher_vector_product,
@@ -14,6 +13,7 @@ from visgail.learn.natural_gradient import (
     set_flat_params,
     trainable,
 )
+from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
 from visgail.learn.trpo import TRPOConfig, gae, line_search, trpo_step, value_step
 from visgail.learn.trpo_loop import train_trpo
 
@@ -281,8 +281,9 @@ def test_gauss_newton_fvp_equals_double_backward(discrete, subsample):
     obs = torch.randn(6, 2, 5, 5, dtype=torch.float64)
     v = torch.randn(get_flat_params(trainable(policy)).numel(), dtype=torch.float64)
     got, want = (
-        fisher_vector_product(policy, obs, v, damping=0.1, subsample=subsample,
-                              generator=torch.Generator().manual_seed(2), method=method)
+        fisher_vector_product(
+            policy, obs, v, damping=0.1, subsample=subsample, generator=torch.Generator().manual_seed(2), method=method
+        )
         for method in ("gauss_newton", "double_backward")
     )
     torch.testing.assert_close(got, want, rtol=1e-9, atol=1e-12)
@@ -294,7 +295,9 @@ def test_gauss_newton_fvp_equals_double_backward_on_image_policy():
     policy = Policy(ImageEncoder(), discrete=False)
     obs = torch.randint(0, 256, (3, 53, 53, 3), dtype=torch.uint8)
     v = torch.randn(get_flat_params(trainable(policy)).numel())
-    got, want = (fisher_vector_product(policy, obs, v, damping=0.0, method=m) for m in ("gauss_newton", "double_backward"))
+    got, want = (
+        fisher_vector_product(policy, obs, v, damping=0.0, method=m) for m in ("gauss_newton", "double_backward")
+    )
     torch.testing.assert_close(got, want, rtol=1e-4, atol=1e-4 * float(want.abs().max()))
 
 
@@ -314,8 +317,18 @@ def test_value_step_uses_given_values_for_the_loss_before():
         opt = torch.optim.Adam(net.parameters(), lr=1e-3)
         with torch.no_grad():
             values = net(obs) if given else None
-        stats.append(value_step(net, opt, obs, returns, epochs=2, batch_size=8,
-                                generator=torch.Generator().manual_seed(0), values=values))
+        stats.append(
+            value_step(
+                net,
+                opt,
+                obs,
+                returns,
+                epochs=2,
+                batch_size=8,
+                generator=torch.Generator().manual_seed(0),
+                values=values,
+            )
+        )
     assert stats[0] == pytest.approx(stats[1], rel=1e-6)
     with pytest.raises(ValueError, match="values must have"):
         value_step(net, opt, obs, returns, epochs=1, batch_size=8, values=torch.zeros(3))

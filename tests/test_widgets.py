@@ -15,9 +15,9 @@ from PIL import Image
 
 import visgail
 from visgail.env.constants import COLOURS, IMAGE_SIZE, Obj
+from visgail.env.world import cell_of
 from visgail.plots.frames import format_action, to_pixels
 from visgail.plots.widgets import RolloutViewer, png_bytes, record_rollout, rollout_viewer
-from visgail.env.world import cell_of
 
 SCALE = 2
 

@@ -65,8 +65,16 @@ def lab_command(
     is_root = os.geteuid() == 0 if is_root is None else is_root
     open_browser = has_display() if open_browser is None else open_browser
     cmd = [
-        str(JUPYTER), "lab", f"--ServerApp.root_dir={root.resolve()}", "--ip", ip, "--port", str(port),
-        "--port-retries", "0", f"--IdentityProvider.token={token}",
+        str(JUPYTER),
+        "lab",
+        f"--ServerApp.root_dir={root.resolve()}",
+        "--ip",
+        ip,
+        "--port",
+        str(port),
+        "--port-retries",
+        "0",
+        f"--IdentityProvider.token={token}",
         "--LabApp.check_for_updates_class=jupyterlab.handlers.announcements.NeverCheckForUpdate",
         "--LabApp.news_url=",
     ]
@@ -90,8 +98,9 @@ def main(argv: Sequence[str] | None = None) -> None:
     extra = [a for a in extra if a != "--"]
     token = args.token or secrets.token_hex(24)
     try:
-        cmd = lab_command(args.root_dir, ip=args.ip, port=args.port, token=token, expose_app=args.expose_app,
-                          extra=extra)
+        cmd = lab_command(
+            args.root_dir, ip=args.ip, port=args.port, token=token, expose_app=args.expose_app, extra=extra
+        )
     except ValueError as e:
         parser.error(str(e))
     if not has_display():

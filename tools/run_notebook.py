@@ -23,8 +23,15 @@ from visgail import paths  # noqa: E402
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("name", help="notebook name without .ipynb, e.g. 01_environment_rendering")
-    parser.add_argument("-p", "--parameter", nargs=2, action="append", default=[], metavar=("KEY", "VALUE"),
-                        help="papermill parameter; VALUE is parsed as JSON when it can be")
+    parser.add_argument(
+        "-p",
+        "--parameter",
+        nargs=2,
+        action="append",
+        default=[],
+        metavar=("KEY", "VALUE"),
+        help="papermill parameter; VALUE is parsed as JSON when it can be",
+    )
     parser.add_argument("--timeout", type=int, default=3600, help="per-cell timeout in seconds")
     args = parser.parse_args(argv)
     import papermill
@@ -43,8 +50,14 @@ def main(argv: list[str] | None = None) -> int:
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     papermill.execute_notebook(
-        str(src), str(out), parameters=params, kernel_name="python3", cwd=str(paths.NOTEBOOKS),
-        progress_bar=False, execution_timeout=args.timeout, start_timeout=60,
+        str(src),
+        str(out),
+        parameters=params,
+        kernel_name="python3",
+        cwd=str(paths.NOTEBOOKS),
+        progress_bar=False,
+        execution_timeout=args.timeout,
+        start_timeout=60,
     )
     print(f"{args.name}: {time.perf_counter() - start:.1f} s wall", flush=True)
     return 0

@@ -34,4 +34,3 @@ def atomic_write(path: str | Path, mode: str = "wb", *, suffix: str = ".tmp") ->
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
-

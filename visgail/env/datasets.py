@@ -138,9 +138,15 @@ def generate_dataset(
     order = np.argsort(world, kind="stable")  # group rows by world, keeping time order
     counts = np.bincount(world, minlength=n_trajectories)
     meta = DatasetMeta(
-        int(game), obs_type, action_type, int(n_trajectories), int(seed), float(noise_std),
+        int(game),
+        obs_type,
+        action_type,
+        int(n_trajectories),
+        int(seed),
+        float(noise_std),
         None if goal_pos is None else (int(goal_pos[0]), int(goal_pos[1])),
-        None if spawn_radius is None else float(spawn_radius), int(max_steps),
+        None if spawn_radius is None else float(spawn_radius),
+        int(max_steps),
     )
     return ExpertDataset(
         observations=np.concatenate(chunks_obs)[order],
@@ -199,7 +205,12 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
     n = meta.n_trajectories
     if starts.shape != (n + 1,) or starts[0] != 0 or starts[-1] != len(obs) or (np.diff(starts) < 1).any():
         raise DatasetError(f"{path}: episode offsets do not match {n} trajectories of {len(obs)} steps")
-    if len(act) != len(obs) or len(arrays["positions"]) != len(obs) or arrays["successes"].shape != (n,) or arrays["missions"].shape != (n,):
+    if (
+        len(act) != len(obs)
+        or len(arrays["positions"]) != len(obs)
+        or arrays["successes"].shape != (n,)
+        or arrays["missions"].shape != (n,)
+    ):
         raise DatasetError(f"{path}: arrays disagree in length")
     for key, want in (expect or {}).items():
         if key not in m:
@@ -207,7 +218,9 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
         have = getattr(meta, key)
         if (tuple(want) if isinstance(want, list) else want) != have:
             raise DatasetError(f"{path} has {key}={have!r}, expected {want!r}")
-    return ExpertDataset(obs, act, arrays["positions"], starts, arrays["successes"], tuple(str(s) for s in arrays["missions"]), meta)
+    return ExpertDataset(
+        obs, act, arrays["positions"], starts, arrays["successes"], tuple(str(s) for s in arrays["missions"]), meta
+    )
 
 
 def expert_dataset(

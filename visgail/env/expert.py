@@ -35,9 +35,7 @@ def find_world(env: Any) -> World:
     raise TypeError(f"{type(env).__name__} is not a visgail environment (no World inside)")
 
 
-def heading_actions(
-    world: World, rng: np.random.Generator | None = None, noise_std: float = 0.0
-) -> np.ndarray:
+def heading_actions(world: World, rng: np.random.Generator | None = None, noise_std: float = 0.0) -> np.ndarray:
     """Expert actions for every world: ``(B, 2)`` float32 or ``(B,)`` int64."""
     d = world.current_targets() - world.agent
     norm = np.linalg.norm(d, axis=1, keepdims=True)

@@ -124,10 +124,7 @@ class Game:
             for x in range(GRID_SIZE)
             if (x, y) not in blocked
             and not region[y, x]
-            and (
-                spawn_radius is None
-                or (x - centre[0]) ** 2 + (y - centre[1]) ** 2 <= spawn_radius**2
-            )
+            and (spawn_radius is None or (x - centre[0]) ** 2 + (y - centre[1]) ** 2 <= spawn_radius**2)
         ]
         if not candidates:
             raise ValueError(f"no free start cell for {self.title} with spawn_radius={spawn_radius}")

@@ -31,8 +31,8 @@ Rewards (``reward(kind, scores)``), for a per-step score ``s``:
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 import torch

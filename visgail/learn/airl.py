@@ -39,8 +39,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from visgail.learn.adversarial import sample_indices
 from visgail.env.datasets import ExpertDataset
+from visgail.learn.adversarial import sample_indices
 from visgail.learn.rollout import RolloutBatch, transition_next_obs
 
 
@@ -83,8 +83,7 @@ class Transitions:
 
 
 def _mlp(in_dim: int) -> nn.Sequential:
-    return nn.Sequential(nn.Linear(in_dim, 256), nn.LeakyReLU(), nn.Linear(256, 128), nn.LeakyReLU(),
-                         nn.Linear(128, 1))
+    return nn.Sequential(nn.Linear(in_dim, 256), nn.LeakyReLU(), nn.Linear(256, 128), nn.LeakyReLU(), nn.Linear(128, 1))
 
 
 class AIRLDiscriminator(nn.Module):
@@ -111,8 +110,9 @@ class AIRLDiscriminator(nn.Module):
         g, hs, hn = self.terms(obs, next_obs)
         return g + self.gamma * (~terminal.bool()).to(hn.dtype) * hn - hs
 
-    def forward(self, obs: torch.Tensor, next_obs: torch.Tensor, terminal: torch.Tensor,
-                log_pi: torch.Tensor) -> torch.Tensor:
+    def forward(
+        self, obs: torch.Tensor, next_obs: torch.Tensor, terminal: torch.Tensor, log_pi: torch.Tensor
+    ) -> torch.Tensor:
         """``(B,)`` logits ``f(s, s') - log pi(a | s)`` of ``D``."""
         return self.f(obs, next_obs, terminal) - log_pi.to(torch.float32)
 
@@ -135,8 +135,7 @@ def policy_transitions(batch: RolloutBatch) -> Transitions:
     """A rollout batch's ``T * N`` transitions, row-major ``(t, n)``, raw actions."""
     t, n = batch.num_steps, batch.num_envs
     flat = lambda x: x.reshape(t * n, *x.shape[2:])  # noqa: E731
-    return Transitions(flat(batch.obs), flat(batch.actions), flat(transition_next_obs(batch)),
-                       flat(batch.terminated))
+    return Transitions(flat(batch.obs), flat(batch.actions), flat(transition_next_obs(batch)), flat(batch.terminated))
 
 
 def _tensor(x: np.ndarray, idx: np.ndarray | None, device: torch.device) -> torch.Tensor:
@@ -147,8 +146,10 @@ def _tensor(x: np.ndarray, idx: np.ndarray | None, device: torch.device) -> torc
 def policy_log_probs(policy: nn.Module, obs: np.ndarray, actions: np.ndarray, *, chunk: int = 1024) -> np.ndarray:
     """``(M,)`` float32 ``log pi(a | s)`` of the current ``policy``, in chunks."""
     dev = next(policy.parameters()).device
-    out = [policy.log_prob(_tensor(obs[a : a + chunk], None, dev), _tensor(actions[a : a + chunk], None, dev))
-           for a in range(0, len(obs), chunk)]
+    out = [
+        policy.log_prob(_tensor(obs[a : a + chunk], None, dev), _tensor(actions[a : a + chunk], None, dev))
+        for a in range(0, len(obs), chunk)
+    ]
     return torch.cat(out).float().cpu().numpy() if out else np.zeros(0, np.float32)
 
 
@@ -179,16 +180,23 @@ def airl_step(
     f = disc.f(obs, nxt, term)  # one encoder pass for both sets' s and s'
     logits = f - log_pi.to(f.dtype)
     le, lp = logits[:b], logits[b:]
-    loss = 0.5 * (F.binary_cross_entropy_with_logits(le, torch.ones_like(le))
-                  + F.binary_cross_entropy_with_logits(lp, torch.zeros_like(lp)))
+    loss = 0.5 * (
+        F.binary_cross_entropy_with_logits(le, torch.ones_like(le))
+        + F.binary_cross_entropy_with_logits(lp, torch.zeros_like(lp))
+    )
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
     acc_e, acc_p = (le > 0).float().mean().item(), (lp < 0).float().mean().item()
     return {
-        "loss": loss.item(), "acc": 0.5 * (acc_e + acc_p), "acc_expert": acc_e, "acc_policy": acc_p,
-        "d_expert": torch.sigmoid(le).mean().item(), "d_policy": torch.sigmoid(lp).mean().item(),
-        "f_expert": f[:b].mean().item(), "f_policy": f[b:].mean().item(),
+        "loss": loss.item(),
+        "acc": 0.5 * (acc_e + acc_p),
+        "acc_expert": acc_e,
+        "acc_policy": acc_p,
+        "d_expert": torch.sigmoid(le).mean().item(),
+        "d_policy": torch.sigmoid(lp).mean().item(),
+        "f_expert": f[:b].mean().item(),
+        "f_policy": f[b:].mean().item(),
     }
 
 
@@ -205,16 +213,19 @@ def train_airl(
     """``config.steps`` ``airl_step``s (``log pi`` from ``policy_net`` as it is at each
     step: with a shared encoder the steps move it a little). Returns the mean
     statistics and ``steps``."""
-    history = [airl_step(disc, optimizer, policy_net, expert, policy, rng=rng, batch_size=config.batch_size)
-               for _ in range(config.steps)]
+    history = [
+        airl_step(disc, optimizer, policy_net, expert, policy, rng=rng, batch_size=config.batch_size)
+        for _ in range(config.steps)
+    ]
     stats = {k: float(np.mean([h[k] for h in history])) for k in history[0]}
     stats["steps"] = float(config.steps)
     return stats
 
 
 @torch.no_grad()
-def airl_reward(disc: AIRLDiscriminator, policy_net: nn.Module, trans: Transitions, *,
-                chunk: int = 512) -> tuple[np.ndarray, np.ndarray]:
+def airl_reward(
+    disc: AIRLDiscriminator, policy_net: nn.Module, trans: Transitions, *, chunk: int = 512
+) -> tuple[np.ndarray, np.ndarray]:
     """``(reward, f)``, each ``(M,)`` float64: ``r = f(s, s') - log pi(a | s)`` with the
     current networks, and ``f`` alone."""
     dev = next(disc.parameters()).device
@@ -222,7 +233,11 @@ def airl_reward(disc: AIRLDiscriminator, policy_net: nn.Module, trans: Transitio
     fs = []
     for a in range(0, len(trans), chunk):
         idx = np.arange(a, min(a + chunk, len(trans)))
-        fs.append(disc.f(_tensor(trans.obs, idx, dev), _tensor(trans.next_obs, idx, dev),
-                         _tensor(trans.terminal, idx, dev)).double().cpu().numpy())
+        fs.append(
+            disc.f(_tensor(trans.obs, idx, dev), _tensor(trans.next_obs, idx, dev), _tensor(trans.terminal, idx, dev))
+            .double()
+            .cpu()
+            .numpy()
+        )
     f = np.concatenate(fs) if fs else np.zeros(0)
     return f - logp, f

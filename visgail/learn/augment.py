@@ -18,8 +18,11 @@ SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
 games with compass words in the mission ("the north half") are not."""
 
-_DISCRETE_MAPS = {"transpose": np.array([1, 0, 3, 2]), "flip_x": np.array([2, 1, 0, 3]),
-                  "flip_y": np.array([0, 3, 2, 1])}  # LEFT, UP, RIGHT, DOWN -> image of each move
+_DISCRETE_MAPS = {
+    "transpose": np.array([1, 0, 3, 2]),
+    "flip_x": np.array([2, 1, 0, 3]),
+    "flip_y": np.array([0, 3, 2, 1]),
+}  # LEFT, UP, RIGHT, DOWN -> image of each move
 
 
 def dihedral_augment(dataset: ExpertDataset) -> ExpertDataset:
@@ -34,8 +37,10 @@ def dihedral_augment(dataset: ExpertDataset) -> ExpertDataset:
     training trajectory may land in ``train_bc``'s validation split.
     """
     if dataset.meta.game not in SYMMETRIC_GAMES:
-        raise ValueError(f"game {dataset.meta.game} is not symmetric under the square's symmetries: "
-                         f"augment only games {list(SYMMETRIC_GAMES)}")
+        raise ValueError(
+            f"game {dataset.meta.game} is not symmetric under the square's symmetries: "
+            f"augment only games {list(SYMMETRIC_GAMES)}"
+        )
     obs, act, pos = dataset.observations, dataset.actions, dataset.positions
     discrete = act.ndim == 1
     parts = []
@@ -55,9 +60,11 @@ def dihedral_augment(dataset: ExpertDataset) -> ExpertDataset:
                 parts.append((np.ascontiguousarray(o), np.ascontiguousarray(a), np.ascontiguousarray(p)))
     n, rows = dataset.n_trajectories, len(act)
     return ExpertDataset(
-        observations=np.concatenate([q[0] for q in parts]), actions=np.concatenate([q[1] for q in parts]),
+        observations=np.concatenate([q[0] for q in parts]),
+        actions=np.concatenate([q[1] for q in parts]),
         positions=np.concatenate([q[2] for q in parts]),
         episode_starts=np.concatenate([dataset.episode_starts[:-1] + k * rows for k in range(8)] + [[8 * rows]]),
-        successes=np.tile(dataset.successes, 8), missions=dataset.missions * 8,
+        successes=np.tile(dataset.successes, 8),
+        missions=dataset.missions * 8,
         meta=replace(dataset.meta, n_trajectories=8 * n),
     )

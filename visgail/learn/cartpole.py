@@ -64,8 +64,9 @@ class CartPoleExpert:
     """``obs (B, 4) -> (B,)`` int64 actions: 1 (right) where ``w . obs > 0``, else 0; with
     probability ``noise`` a uniformly random action instead, from a generator seeded by ``seed``."""
 
-    def __init__(self, noise: float = 0.0, seed: int | list[int] | None = 0,
-                 gains: tuple[float, ...] = EXPERT_GAINS) -> None:
+    def __init__(
+        self, noise: float = 0.0, seed: int | list[int] | None = 0, gains: tuple[float, ...] = EXPERT_GAINS
+    ) -> None:
         if not 0.0 <= noise <= 1.0:
             raise ValueError(f"noise must lie in [0, 1], got {noise!r}")
         if len(gains) != OBS_DIM:

@@ -223,8 +223,10 @@ def load_checkpoint(
             f"weights-only loading refuses): {type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''}"
         ) from e
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise CheckpointError(f"{path} is not a visgail checkpoint (it holds a {type(payload).__name__} without "
-                              f"the {FORMAT!r} format marker)")
+        raise CheckpointError(
+            f"{path} is not a visgail checkpoint (it holds a {type(payload).__name__} without "
+            f"the {FORMAT!r} format marker)"
+        )
     missing = sorted({"version", "kind", "config_type", "config", "state"} - payload.keys())
     if missing:
         raise CheckpointError(f"{path} is a damaged visgail checkpoint: missing {missing}")
@@ -232,5 +234,6 @@ def load_checkpoint(
         raise CheckpointError(f"{path} has checkpoint version {payload['version']!r}; this code reads up to {VERSION}")
     if expect_kind is not None and payload["kind"] != expect_kind:
         raise CheckpointError(f"{path} is a {payload['kind']!r} checkpoint, expected {expect_kind!r}")
-    return Checkpoint(path, payload["kind"], payload["version"], payload["config_type"], payload["config"],
-                      payload["state"])
+    return Checkpoint(
+        path, payload["kind"], payload["version"], payload["config_type"], payload["config"], payload["state"]
+    )

@@ -37,11 +37,11 @@ import numpy as np
 import torch
 from tqdm.auto import tqdm
 
-from visgail.learn.bc import BCConfig, train_bc
 from visgail.env.datasets import ExpertDataset
-from visgail.learn.evaluate import EVAL_SEED, evaluate, torch_policy
 from visgail.env.expert import find_world, heading_actions
 from visgail.env.games import Cell
+from visgail.learn.bc import BCConfig, train_bc
+from visgail.learn.evaluate import EVAL_SEED, evaluate, torch_policy
 
 ROLLOUT_SEED: int = 500_000
 """Round ``r`` of run ``seed`` resets its worlds with ``ROLLOUT_SEED + 10_000 * seed +
@@ -98,7 +98,9 @@ def _check(config: DAggerConfig) -> None:
         if isinstance(v, bool) or not isinstance(v, int) or v < (0 if name == "rounds" else 1):
             raise ValueError(f"DAggerConfig.{name} must be an integer >= {0 if name == 'rounds' else 1}, got {v!r}")
     if not (0.0 <= config.beta0 <= 1.0 and 0.0 <= config.beta_decay <= 1.0):
-        raise ValueError(f"DAggerConfig.beta0 and beta_decay must lie in [0, 1], got {config.beta0!r}, {config.beta_decay!r}")
+        raise ValueError(
+            f"DAggerConfig.beta0 and beta_decay must lie in [0, 1], got {config.beta0!r}, {config.beta_decay!r}"
+        )
     if config.label_noise_std < 0 or config.eval_layouts < 0:
         raise ValueError("DAggerConfig.label_noise_std and eval_layouts must be >= 0")
 
@@ -140,8 +142,15 @@ def collect_labelled(
     one trajectory per episode piece; ``template`` gives the meta."""
     from visgail import GAMES
 
-    env = gym.make_vec(GAMES[game], num_envs=num_envs, vectorization_mode="vector_entry_point",
-                       obs_type=obs_type, action_type=action_type, goal_pos=goal_pos, spawn_radius=spawn_radius)
+    env = gym.make_vec(
+        GAMES[game],
+        num_envs=num_envs,
+        vectorization_mode="vector_entry_point",
+        obs_type=obs_type,
+        action_type=action_type,
+        goal_pos=goal_pos,
+        spawn_radius=spawn_radius,
+    )
     world = find_world(env)
     learner = torch_policy(policy, deterministic=deterministic, seed=int(rng.integers(2**31)))
     obs, info = env.reset(seed=seed)
@@ -207,24 +216,50 @@ def train_dagger(
 
     def log(round_: int, beta: float, n_new: int) -> None:
         if config.eval_layouts:
-            res = evaluate(torch_policy(policy, deterministic=config.eval_deterministic, seed=seed), game,
-                           config.eval_layouts, obs_type=obs_type, action_type=action_type, seed=EVAL_SEED + seed,
-                           goal_pos=goal_pos, spawn_radius=spawn_radius)
+            res = evaluate(
+                torch_policy(policy, deterministic=config.eval_deterministic, seed=seed),
+                game,
+                config.eval_layouts,
+                obs_type=obs_type,
+                action_type=action_type,
+                seed=EVAL_SEED + seed,
+                goal_pos=goal_pos,
+                spawn_radius=spawn_radius,
+            )
             mean, success = res.mean, res.success_rate
         else:
             mean = success = float("nan")
-        history.append({"round": round_, "beta": beta, "n_labels": n_new, "n_labels_total": total,
-                        "n_frames": len(data.actions), "eval_mean": mean, "eval_success": success,
-                        "cpu_s": time.process_time() - t0})
+        history.append(
+            {
+                "round": round_,
+                "beta": beta,
+                "n_labels": n_new,
+                "n_labels_total": total,
+                "n_frames": len(data.actions),
+                "eval_mean": mean,
+                "eval_success": success,
+                "cpu_s": time.process_time() - t0,
+            }
+        )
 
     log(0, 1.0, 0)
     for r in tqdm(range(1, config.rounds + 1), desc="DAgger", unit="round", disable=not progress):
         beta = config.beta(r)
         new = collect_labelled(
-            policy, dataset, game=game, obs_type=obs_type, action_type=action_type, num_envs=config.num_envs,
-            n_steps=config.n_steps, beta=beta, seed=ROLLOUT_SEED + 10_000 * seed + config.num_envs * r, rng=rng,
-            label_noise_std=config.label_noise_std, deterministic=config.learner_deterministic,
-            goal_pos=goal_pos, spawn_radius=spawn_radius,
+            policy,
+            dataset,
+            game=game,
+            obs_type=obs_type,
+            action_type=action_type,
+            num_envs=config.num_envs,
+            n_steps=config.n_steps,
+            beta=beta,
+            seed=ROLLOUT_SEED + 10_000 * seed + config.num_envs * r,
+            rng=rng,
+            label_noise_std=config.label_noise_std,
+            deterministic=config.learner_deterministic,
+            goal_pos=goal_pos,
+            spawn_radius=spawn_radius,
         )
         data = concat_datasets(data, augment(new) if augment is not None else new)
         total += len(new.actions)

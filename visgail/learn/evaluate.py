@@ -15,8 +15,9 @@ episode. Policies that need the world state rather than pixels (the expert) subc
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -99,8 +100,14 @@ def evaluate(
         raise ValueError(f"unknown game {game!r}: choose one of {list(GAMES)}")
     n = int(n_layouts)
     env = gym.make_vec(
-        GAMES[game], num_envs=n, vectorization_mode="vector_entry_point", obs_type=obs_type,
-        action_type=action_type, max_steps=max_steps, goal_pos=goal_pos, spawn_radius=spawn_radius,
+        GAMES[game],
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        obs_type=obs_type,
+        action_type=action_type,
+        max_steps=max_steps,
+        goal_pos=goal_pos,
+        spawn_radius=spawn_radius,
     )
     continuous = action_type == "continuous"
     obs, _ = env.reset(seed=seed)
@@ -122,8 +129,12 @@ def evaluate(
     bar.close()
     env.close()
     return EvalResult(
-        mean=float(steps.mean()), std=float(steps.std()), success_rate=float(successes.mean()),
-        n=n, steps=steps, successes=successes,
+        mean=float(steps.mean()),
+        std=float(steps.std()),
+        success_rate=float(successes.mean()),
+        n=n,
+        steps=steps,
+        successes=successes,
     )
 
 
@@ -163,9 +174,7 @@ def random_policy(action_type: str, seed: int | None = 0) -> PolicyFn:
     return lambda obs: rng.integers(0, 4, size=len(obs), dtype=np.int64)
 
 
-def torch_policy(
-    policy: torch.nn.Module, *, deterministic: bool, seed: int = 0, batch_size: int = 1024
-) -> PolicyFn:
+def torch_policy(policy: torch.nn.Module, *, deterministic: bool, seed: int = 0, batch_size: int = 1024) -> PolicyFn:
     """Wrap a ``visgail.learn.nets.Policy`` as a ``PolicyFn``.
 
     ``deterministic``: the mode (argmax, or the Gaussian mean) instead of a sample.

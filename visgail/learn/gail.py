@@ -42,18 +42,19 @@ import numpy as np
 import torch
 from tqdm.auto import trange
 
-from visgail.learn.adversarial import (
-    discriminator_reward,
-    train_discriminator,
-)
+from visgail.atomic import atomic_write
+from visgail.env.datasets import ExpertDataset
 from visgail.learn.absorbing import (
     add_absorbing_bonus,
     expert_absorbing_count,
     policy_absorbing_count,
     with_absorbing,
 )
+from visgail.learn.adversarial import (
+    discriminator_reward,
+    train_discriminator,
+)
 from visgail.learn.airl import airl_reward, expert_transitions, policy_transitions, train_airl
-from visgail.atomic import atomic_write
 from visgail.learn.checkpoint import (
     CheckpointError,
     capture_rng,
@@ -62,12 +63,12 @@ from visgail.learn.checkpoint import (
     load_checkpoint,
     save_checkpoint,
 )
-from visgail.env.datasets import ExpertDataset
+from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, build_policy, check_expert, make_env
 from visgail.learn.nets import Policy
 from visgail.learn.rollout import collect_rollout, start_rollout
 from visgail.learn.trpo import check_finite
-from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, build_policy, check_expert, make_env
 from visgail.learn.trpo_loop import episode_metrics, update_from_batch
+
 
 def iteration_seed(seed: int, iteration: int, stream: int) -> int:
     """A 63-bit seed for one random stream of one iteration."""
@@ -99,8 +100,16 @@ def gail_iteration(
         t2 = time.perf_counter()
         check_finite("rewards", rewards)
         t3 = time.perf_counter()
-        policy_stats = update_from_batch(models.policy, models.value, models.value_opt, batch, rewards, config.trpo,
-                                         generator=gen, recompute_log_probs=config.shared_encoder)
+        policy_stats = update_from_batch(
+            models.policy,
+            models.value,
+            models.value_opt,
+            batch,
+            rewards,
+            config.trpo,
+            generator=gen,
+            recompute_log_probs=config.shared_encoder,
+        )
         for key in ("kl", "entropy", "value_loss"):
             if key in policy_stats:
                 check_finite(key, policy_stats[key])
@@ -115,8 +124,9 @@ def gail_iteration(
     return {k: _json_number(v) for k, v in row.items()}
 
 
-def _gan_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig,
-                 rng: np.random.Generator, iteration: int) -> tuple[dict, np.ndarray, dict]:
+def _gan_rewards(
+    models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig, rng: np.random.Generator, iteration: int
+) -> tuple[dict, np.ndarray, dict]:
     """GAN/WGAN: train on ``(s, a)`` pairs (plus absorbing samples), return the
     discriminator's stats, the ``(T, N)`` rewards and extra metrics."""
     t, n = batch.num_steps, batch.num_envs
@@ -131,8 +141,16 @@ def _gan_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILC
     clip_params = None
     if config.shared_encoder and not config.clip_shared_encoder:
         clip_params = list(models.disc.net.parameters())
-    disc_stats = train_discriminator(models.disc, models.disc_opt, (exp_obs, exp_act), (obs, act),
-                                     config.disc_config, iteration=iteration, rng=rng, clip_params=clip_params)
+    disc_stats = train_discriminator(
+        models.disc,
+        models.disc_opt,
+        (exp_obs, exp_act),
+        (obs, act),
+        config.disc_config,
+        iteration=iteration,
+        rng=rng,
+        clip_params=clip_params,
+    )
     check_finite("discriminator loss", disc_stats["loss"])
     if not config.absorbing:
         return disc_stats, discriminator_reward(models.disc, obs, act, config.reward_kind).reshape(t, n), {}
@@ -141,14 +159,18 @@ def _gan_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILC
     r = discriminator_reward(models.disc, scored_obs, scored_act, config.reward_kind)
     r_abs = float(r[-1])
     rewards = add_absorbing_bonus(r[:-1].reshape(t, n), batch, r_abs, config.trpo.gamma)
-    extra = {"absorbing_expert": float(expert_absorbing_count(expert)),
-             "absorbing_policy": float(policy_absorbing_count(batch)), "reward_absorbing": r_abs,
-             "mean_step_reward": float(r[:-1].mean())}
+    extra = {
+        "absorbing_expert": float(expert_absorbing_count(expert)),
+        "absorbing_policy": float(policy_absorbing_count(batch)),
+        "reward_absorbing": r_abs,
+        "mean_step_reward": float(r[:-1].mean()),
+    }
     return disc_stats, rewards, extra
 
 
-def _airl_rewards(models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig,
-                  rng: np.random.Generator) -> tuple[dict, np.ndarray, dict]:
+def _airl_rewards(
+    models: GAILModels, batch, expert: ExpertDataset, config: GAILConfig, rng: np.random.Generator
+) -> tuple[dict, np.ndarray, dict]:
     """AIRL: train on ``(s, a, s')`` transitions; rewards ``f - log pi``."""
     exp_tr = expert_transitions(expert)
     if models.policy.discrete:
@@ -227,7 +249,9 @@ def train_gail(
         try:  # through the dataclass, so that fields added since the checkpoint take their defaults
             saved_config = config_to_dict(config_from_dict(GAILConfig, ckpt.config))
         except (TypeError, ValueError) as err:
-            raise CheckpointError(f"{ckpt_path} holds a config this code cannot read ({err}): use a new run_dir")
+            raise CheckpointError(
+                f"{ckpt_path} holds a config this code cannot read ({err}): use a new run_dir"
+            ) from err
         saved = {"config": saved_config, **{k: ckpt.state["identity"].get(k) for k in identity}}
         want = {"config": config_to_dict(config), **identity}
         if json.dumps(saved, sort_keys=True, default=str) != json.dumps(want, sort_keys=True, default=str):
@@ -241,21 +265,28 @@ def train_gail(
     _write_metrics(metrics_path, rows)
 
     def checkpoint(done: int) -> None:
-        state = {"iteration": done, "models": models.state(), "metrics": rows, "identity": identity,
-                 "rng": capture_rng()}
+        state = {
+            "iteration": done,
+            "models": models.state(),
+            "metrics": rows,
+            "identity": identity,
+            "rng": capture_rng(),
+        }
         save_checkpoint(ckpt_path, kind="gail", state=state, config=config)
 
     end = config.iterations if stop_after is None else min(stop_after, config.iterations)
-    bar = trange(start, end, desc=f"GAIL game {config.game}", disable=not progress, initial=start,
-                 total=config.iterations)
+    bar = trange(
+        start, end, desc=f"GAIL game {config.game}", disable=not progress, initial=start, total=config.iterations
+    )
     try:
         for i in bar:
             row = gail_iteration(models, venv, expert, config, iteration=i, seed=seed)
             rows.append(row)
             with open(metrics_path, "a") as f:
                 f.write(json.dumps(row) + "\n")
-            bar.set_postfix({k: "-" if row[k] is None else f"{row[k]:.2f}"
-                             for k in ("success_rate", "mean_length", "disc_acc")})
+            bar.set_postfix(
+                {k: "-" if row[k] is None else f"{row[k]:.2f}" for k in ("success_rate", "mean_length", "disc_acc")}
+            )
             if (i + 1) % config.checkpoint_every == 0 or i + 1 == end:
                 checkpoint(i + 1)
     finally:

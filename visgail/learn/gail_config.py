@@ -13,18 +13,18 @@ from dataclasses import dataclass, field
 import gymnasium as gym
 import torch
 
+from visgail.env.constants import MAX_STEPS
+from visgail.env.datasets import ExpertDataset
+from visgail.learn.absorbing import (
+    AbsorbingFeatures,
+)
 from visgail.learn.adversarial import (
     REWARD_KINDS,
     GANConfig,
     WGANConfig,
     discriminator_optimizer,
 )
-from visgail.learn.absorbing import (
-    AbsorbingFeatures,
-)
 from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
-from visgail.env.constants import MAX_STEPS
-from visgail.env.datasets import ExpertDataset
 from visgail.learn.nets import Discriminator, Policy, ValueNet, make_encoder
 from visgail.learn.trpo import TRPOConfig
 
@@ -93,8 +93,10 @@ class GAILConfig:
             raise ValueError(f"unknown discriminator {self.discriminator!r}: choose one of {list(DISCRIMINATORS)}")
         if self.discriminator == "airl":
             if self.reward not in (None, "airl"):
-                raise ValueError(f"reward {self.reward!r} does not apply to discriminator 'airl' (its reward is "
-                                 "f - log pi): leave reward None")
+                raise ValueError(
+                    f"reward {self.reward!r} does not apply to discriminator 'airl' (its reward is "
+                    "f - log pi): leave reward None"
+                )
             if self.absorbing:
                 raise ValueError("absorbing=True is implemented for discriminator 'wgan' or 'gan', not 'airl'")
         elif self.reward is not None and self.reward not in REWARD_KINDS:
@@ -150,25 +152,35 @@ def make_env(config: GAILConfig, num_envs: int | None = None):
     from visgail import GAMES
 
     return gym.make_vec(
-        GAMES[config.game], num_envs=num_envs or config.num_envs, vectorization_mode="vector_entry_point",
-        obs_type=config.obs_type, action_type=config.action_type, max_steps=config.max_steps,
-        goal_pos=config.goal_pos, spawn_radius=config.spawn_radius,
+        GAMES[config.game],
+        num_envs=num_envs or config.num_envs,
+        vectorization_mode="vector_entry_point",
+        obs_type=config.obs_type,
+        action_type=config.action_type,
+        max_steps=config.max_steps,
+        goal_pos=config.goal_pos,
+        spawn_radius=config.spawn_radius,
     )
 
 
 def build_policy(config: GAILConfig, obs_shape: tuple[int, ...], encoder: torch.nn.Module | None = None) -> Policy:
     """The generator of Section 3.2 on a fresh encoder (or ``encoder``)."""
     enc = encoder or make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
-    return Policy(enc, discrete=config.action_type == "discrete", log_std_init=config.log_std_init,
-                  learn_log_std=config.learn_log_std)
+    return Policy(
+        enc,
+        discrete=config.action_type == "discrete",
+        log_std_init=config.log_std_init,
+        learn_log_std=config.learn_log_std,
+    )
 
 
 def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -> GAILModels:
     """Fresh networks, initialised from ``seed``."""
     torch.manual_seed(seed)
     policy = build_policy(config, obs_shape)
-    disc_enc = policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape,
-                                                                         config.manyhot_layers)
+    disc_enc = (
+        policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
+    )
     detach = config.shared_encoder and not config.disc_trains_encoder
     if config.absorbing:
         # DAC: s_abs reaches the critic as the zero representation, and a WGAN critic

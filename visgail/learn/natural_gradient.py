@@ -54,9 +54,7 @@ def flat_grad(
 ) -> torch.Tensor:
     """``d output / d params`` as one flat vector; unused parameters get zeros.
     ``retain_graph`` defaults to ``create_graph``, as in ``torch.autograd.grad``."""
-    grads = torch.autograd.grad(
-        output, params, retain_graph=retain_graph, create_graph=create_graph, allow_unused=True
-    )
+    grads = torch.autograd.grad(output, params, retain_graph=retain_graph, create_graph=create_graph, allow_unused=True)
     return torch.cat([(torch.zeros_like(p) if g is None else g).reshape(-1) for g, p in zip(grads, params)])
 
 

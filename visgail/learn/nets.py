@@ -48,8 +48,8 @@ class _ToContiguous(torch.autograd.Function):
     @staticmethod
     def setup_context(ctx, inputs, output) -> None:
         (x,) = inputs
-        ctx.channels_last = x.dim() == 4 and not x.is_contiguous() and x.is_contiguous(
-            memory_format=torch.channels_last
+        ctx.channels_last = (
+            x.dim() == 4 and not x.is_contiguous() and x.is_contiguous(memory_format=torch.channels_last)
         )
 
     @staticmethod

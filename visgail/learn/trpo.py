@@ -8,9 +8,10 @@ as small functions; ``visgail.learn.trpo_loop`` runs them in a short loop,
 on env rewards, and GAIL on a discriminator's. One TRPO step maximises the surrogate
 ``L(theta) = mean_i[pi_theta(a_i|s_i) / pi_old(a_i|s_i) * A_i]`` (``pi_old`` sampled the
 actions) subject to ``mean_i KL(pi_k(.|s_i) || pi_theta(.|s_i)) <= max_kl``, where
-``pi_k`` is the policy at the start of the step: the natural gradient ``s = F^-1 g`` (``g = grad L``, ``F`` the
-Fisher matrix, i.e. the Hessian of the mean KL, applied by ``fisher_vector_product`` and
-inverted by ``conjugate_gradient``, both in ``visgail.learn.natural_gradient``), scaled to the KL boundary ``sqrt(2 max_kl / s'Fs) s``,
+``pi_k`` is the policy at the start of the step: the natural gradient ``s = F^-1 g``
+(``g = grad L``, ``F`` the Fisher matrix, i.e. the Hessian of the mean KL, applied by
+``fisher_vector_product`` and inverted by ``conjugate_gradient``, both in
+``visgail.learn.natural_gradient``), scaled to the KL boundary ``sqrt(2 max_kl / s'Fs) s``,
 then shrunk by ``line_search`` until the surrogate improves enough and the KL holds.
 """
 

@@ -27,18 +27,21 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from visgail.plots.training import _new_axes
 from visgail.plots.frames import wrap
+from visgail.plots.training import _new_axes
 from visgail.studies.stats import bootstrap_ci
 
-OKABE_ITO: tuple[str, ...] = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442",
-                              "#000000")
+OKABE_ITO: tuple[str, ...] = ("#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00", "#F0E442", "#000000")
 """Okabe-Ito colours (blue, orange, green, purple, sky, vermillion, yellow, black)."""
 REFERENCE_STYLES: tuple[str, ...] = ("--", ":", "-.", (0, (5, 1, 1, 1)))
 """Line styles of reference lines, in order (all grey, told apart by style and label)."""
 PROBE_TARGET_NAMES: dict[str, str] = {
-    "r2_agent": "agent (x, y)", "r2_goal": "Goal0 (x, y)", "cell_acc_agent": "agent cell", "cell_acc_goal": "Goal0 cell",
-    "cell_error_agent": "agent (x, y)", "cell_error_goal": "Goal0 (x, y)",
+    "r2_agent": "agent (x, y)",
+    "r2_goal": "Goal0 (x, y)",
+    "cell_acc_agent": "agent cell",
+    "cell_acc_goal": "Goal0 cell",
+    "cell_error_agent": "agent (x, y)",
+    "cell_error_goal": "Goal0 (x, y)",
 }
 """Legend names of ``visgail.studies.probes`` metrics."""
 
@@ -73,8 +76,7 @@ def _group(rows: Sequence[Mapping], keys: Sequence[str], metric: str, *, n_resam
         if metric not in r:
             raise KeyError(f"a row lacks the metric {metric!r}; its keys are {sorted(r)}")
         groups.setdefault(tuple(r.get(k) for k in keys), []).append(r[metric])
-    return [{**dict(zip(keys, g)), "metric": metric, **_summary(v, n_resamples=n_resamples)}
-            for g, v in groups.items()]
+    return [{**dict(zip(keys, g)), "metric": metric, **_summary(v, n_resamples=n_resamples)} for g, v in groups.items()]
 
 
 def _ordered(values: Sequence, order: Sequence | None) -> list:
@@ -85,8 +87,16 @@ def _ordered(values: Sequence, order: Sequence | None) -> list:
     return [v for v in order if v in seen] + missing
 
 
-def _bars(ax: Axes, x: np.ndarray, rows: Sequence[dict], width: float, colours: Sequence[str], *,
-          label: str | None = None, scale: float = 1.0) -> None:
+def _bars(
+    ax: Axes,
+    x: np.ndarray,
+    rows: Sequence[dict],
+    width: float,
+    colours: Sequence[str],
+    *,
+    label: str | None = None,
+    scale: float = 1.0,
+) -> None:
     """Bars at ``x`` (mean), interval error bars where ``n >= 2``, and each seed's dot."""
     means = np.array([r["mean"] for r in rows]) * scale
     lo = np.array([r["lo"] for r in rows]) * scale
@@ -94,8 +104,16 @@ def _bars(ax: Axes, x: np.ndarray, rows: Sequence[dict], width: float, colours: 
     ax.bar(x, np.nan_to_num(means), width, color=colours, edgecolor="0.2", linewidth=0.5, label=label, zorder=2)
     err = np.array([r.get("n", 0) >= 2 for r in rows])
     if err.any():
-        ax.errorbar(x[err], means[err], yerr=[means[err] - lo[err], hi[err] - means[err]], fmt="none",
-                    ecolor="black", elinewidth=1.0, capsize=3, zorder=3)
+        ax.errorbar(
+            x[err],
+            means[err],
+            yerr=[means[err] - lo[err], hi[err] - means[err]],
+            fmt="none",
+            ecolor="black",
+            elinewidth=1.0,
+            capsize=3,
+            zorder=3,
+        )
     for xi, r in zip(x, rows):
         vals = np.asarray(r.get("values", []), dtype=np.float64) * scale
         if len(vals):
@@ -105,8 +123,14 @@ def _bars(ax: Axes, x: np.ndarray, rows: Sequence[dict], width: float, colours: 
 
 def _references(ax: Axes, reference_lines: Mapping[str, float] | None, scale: float = 1.0) -> None:
     for k, (name, value) in enumerate((reference_lines or {}).items()):
-        ax.axhline(value * scale, color="0.35", linestyle=REFERENCE_STYLES[k % len(REFERENCE_STYLES)],
-                   linewidth=1.0, label=name, zorder=1)
+        ax.axhline(
+            value * scale,
+            color="0.35",
+            linestyle=REFERENCE_STYLES[k % len(REFERENCE_STYLES)],
+            linewidth=1.0,
+            label=name,
+            zorder=1,
+        )
 
 
 def plot_ci_bars(
@@ -138,8 +162,9 @@ def plot_ci_bars(
     _references(ax, reference_lines)
     labels = [wrap(str(n), 14) for n in names]
     tilt = len(labels) > 3 and max(len(t) for t in labels) > 9  # long names side by side would overlap
-    ax.set_xticks(x, labels, fontsize=8, rotation=30 if tilt else 0, ha="right" if tilt else "center",
-                  rotation_mode="anchor")
+    ax.set_xticks(
+        x, labels, fontsize=8, rotation=30 if tilt else 0, ha="right" if tilt else "center", rotation_mode="anchor"
+    )
     ax.set_ylabel(ylabel or metric)
     ax.grid(axis="y", color="0.9", zorder=0)
     if reference_lines:
@@ -176,8 +201,14 @@ def plot_per_game(
         x = np.array([games.index(int(g)) for g in gx], dtype=np.float64) + (v - (len(variants) - 1) / 2) * width
         _bars(ax, x, [mine[int(g)] for g in gx], width, [colour(v)] * len(gx), label=variant, scale=scale)
     if threshold is not None:
-        ax.axhline(threshold * scale, color="0.35", linestyle="--", linewidth=1.0,
-                   label=f"{threshold * scale:g}{'%' if percent else ''} line", zorder=1)
+        ax.axhline(
+            threshold * scale,
+            color="0.35",
+            linestyle="--",
+            linewidth=1.0,
+            label=f"{threshold * scale:g}{'%' if percent else ''} line",
+            zorder=1,
+        )
     ax.set_xticks(np.arange(len(games)), [str(g) for g in games])
     ax.set_xlabel("game")
     ax.set_ylabel(ylabel or (f"{metric.replace('_', ' ')} (%)" if percent else metric))
@@ -253,8 +284,7 @@ def plot_rounds(
     if not history_table:
         raise ValueError("history_table is empty: nothing to plot")
     has_by = any(by in r for r in history_table)
-    rows = _group(history_table, [by, x] if has_by else [x], metric,
-                  n_resamples=n_resamples)
+    rows = _group(history_table, [by, x] if has_by else [x], metric, n_resamples=n_resamples)
     variants = _ordered([r.get(by) for r in rows], None) if has_by else [None]
     ax = _new_axes(ax, (4.8, 3.3))
     for v, variant in enumerate(variants):
@@ -263,8 +293,16 @@ def plot_rounds(
         mean = np.array([r["mean"] for r in mine])
         band = np.array([r["n"] >= 2 for r in mine])
         ax.plot(xs, mean, color=colour(v), linewidth=1.6, marker="o", markersize=3, label=variant)
-        ax.fill_between(xs, [r["lo"] for r in mine], [r["hi"] for r in mine], where=band, color=colour(v),
-                        alpha=0.25, linewidth=0, interpolate=True)
+        ax.fill_between(
+            xs,
+            [r["lo"] for r in mine],
+            [r["hi"] for r in mine],
+            where=band,
+            color=colour(v),
+            alpha=0.25,
+            linewidth=0,
+            interpolate=True,
+        )
     _references(ax, reference_lines)
     if all(float(r[x]).is_integer() for r in rows):
         ax.xaxis.set_major_locator(MaxNLocator(integer=True))
@@ -276,4 +314,3 @@ def plot_rounds(
     if title:
         ax.set_title(title, fontsize=9)
     return ax.figure
-

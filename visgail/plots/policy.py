@@ -13,23 +13,27 @@ rendered frames (``dy > 0`` points down the page).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.colors import LinearSegmentedColormap
 
-from visgail.studies.action_field import (
-    ActionField, REGIONS, agreement, cosines, expert_field, field_cosines, mean_actions_per_cell,
-)
 from visgail.env.constants import GRID_SIZE
 from visgail.env.datasets import ExpertDataset
-from visgail.env.expert import heading_actions
-from visgail.env.world import cell_of
+from visgail.studies.action_field import (
+    REGIONS,
+    ActionField,
+    expert_field,
+    field_cosines,
+    mean_actions_per_cell,
+)
 
 ARROW_CELLS: float = 0.42
 """Drawn length, in cells, of a unit action (so neighbouring arrows do not touch)."""
+
+
 # -- plots -----------------------------------------------------------------------------
 def _new_axes(ax: Axes | None, size: tuple[float, float] = (4.2, 4.2), **kw) -> Axes:
     if ax is not None:
@@ -54,8 +58,16 @@ def _grid_axes(ax: Axes, goal: Sequence[int] | None) -> None:
 
 
 def _arrows(ax: Axes, xy: np.ndarray, uv: np.ndarray, **kw) -> None:
-    ax.quiver(xy[:, 0], xy[:, 1], uv[:, 0] * ARROW_CELLS, uv[:, 1] * ARROW_CELLS,
-              angles="xy", scale_units="xy", scale=1.0, **kw)
+    ax.quiver(
+        xy[:, 0],
+        xy[:, 1],
+        uv[:, 0] * ARROW_CELLS,
+        uv[:, 1] * ARROW_CELLS,
+        angles="xy",
+        scale_units="xy",
+        scale=1.0,
+        **kw,
+    )
 
 
 AGREEMENT_CMAP = LinearSegmentedColormap.from_list("agreement", ["#c0392b", "#8e44ad", "#1f4e9c"])
@@ -79,18 +91,35 @@ def plot_action_field(
     ax = _new_axes(ax)
     if visited is not None:
         shade = np.where(np.asarray(visited) > 0, 1.0, np.nan)
-        ax.imshow(shade, cmap="Oranges", vmin=0, vmax=4, extent=(-0.5, GRID_SIZE - 0.5, GRID_SIZE - 0.5, -0.5),
-                  interpolation="nearest", zorder=0)
-    for obj, x, y in field.world.layouts[0].objects:
+        ax.imshow(
+            shade,
+            cmap="Oranges",
+            vmin=0,
+            vmax=4,
+            extent=(-0.5, GRID_SIZE - 0.5, GRID_SIZE - 0.5, -0.5),
+            interpolation="nearest",
+            zorder=0,
+        )
+    for _obj, x, y in field.world.layouts[0].objects:
         if (x, y) != field.goal:
             ax.add_patch(plt.Rectangle((x - 0.4, y - 0.4), 0.8, 0.8, fill=False, ec="0.4", lw=1.0, ls="--", zorder=1))
     if show_expert:
-        _arrows(ax, field.cells, expert_field(field), color="0.55", width=0.003, headwidth=4, headlength=4,
-                zorder=2)
+        _arrows(ax, field.cells, expert_field(field), color="0.55", width=0.003, headwidth=4, headlength=4, zorder=2)
     cos = field_cosines(field)
-    q = ax.quiver(field.cells[:, 0], field.cells[:, 1], field.actions[:, 0] * ARROW_CELLS,
-                  field.actions[:, 1] * ARROW_CELLS, np.where(np.isfinite(cos), cos, 0.0), cmap=AGREEMENT_CMAP,
-                  clim=(-1, 1), angles="xy", scale_units="xy", scale=1.0, width=0.008, zorder=3)
+    q = ax.quiver(
+        field.cells[:, 0],
+        field.cells[:, 1],
+        field.actions[:, 0] * ARROW_CELLS,
+        field.actions[:, 1] * ARROW_CELLS,
+        np.where(np.isfinite(cos), cos, 0.0),
+        cmap=AGREEMENT_CMAP,
+        clim=(-1, 1),
+        angles="xy",
+        scale_units="xy",
+        scale=1.0,
+        width=0.008,
+        zorder=3,
+    )
     if colorbar:
         bar = ax.figure.colorbar(q, ax=ax, shrink=0.7, pad=0.02)
         bar.set_label("cosine with the expert's action", fontsize=8)
@@ -107,8 +136,15 @@ def plot_expert_coverage(dataset: ExpertDataset, ax: Axes | None = None, *, titl
     ax = _new_axes(ax)
     counts, mean = mean_actions_per_cell(dataset)
     shade = np.where(counts > 0, np.log10(np.maximum(counts, 1)), np.nan)
-    ax.imshow(shade, cmap="Oranges", vmin=-1.5, vmax=max(float(np.nanmax(shade)) + 1.0, 1.0),
-              extent=(-0.5, GRID_SIZE - 0.5, GRID_SIZE - 0.5, -0.5), interpolation="nearest", zorder=0)
+    ax.imshow(
+        shade,
+        cmap="Oranges",
+        vmin=-1.5,
+        vmax=max(float(np.nanmax(shade)) + 1.0, 1.0),
+        extent=(-0.5, GRID_SIZE - 0.5, GRID_SIZE - 0.5, -0.5),
+        interpolation="nearest",
+        zorder=0,
+    )
     ys, xs = np.nonzero(counts)
     for x, y in zip(xs, ys):
         ax.text(x + 0.46, y + 0.46, str(counts[y, x]), ha="right", va="bottom", fontsize=5.5, color="0.15")
@@ -134,8 +170,15 @@ def plot_direction_roses(
         if not len(a):
             continue
         hist, _ = np.histogram(a, bins=edges)
-        ax.bar(edges[:-1], hist / len(a), width=np.diff(edges), align="edge", color=colour, alpha=0.55,
-               label=f"agent {name} ({len(a)})")
+        ax.bar(
+            edges[:-1],
+            hist / len(a),
+            width=np.diff(edges),
+            align="edge",
+            color=colour,
+            alpha=0.55,
+            label=f"agent {name} ({len(a)})",
+        )
     ax.set_yticklabels([])
     ax.set_xticks(np.radians([0, 90, 180, 270]), ["right", "down", "left", "up"])
     ax.tick_params(labelsize=7)
@@ -186,14 +229,30 @@ def plot_step_distributions(
     for body in parts["bodies"]:
         body.set_alpha(0.35)
     for p, d in zip(pos, data):
-        ax.errorbar(p - 0.08, d.mean(), yerr=d.std(), fmt="o", color="black", ms=4, capsize=3,
-                    label="ours: mean \u00b1 std" if p == 0 else None)
+        ax.errorbar(
+            p - 0.08,
+            d.mean(),
+            yerr=d.std(),
+            fmt="o",
+            color="black",
+            ms=4,
+            capsize=3,
+            label="ours: mean \u00b1 std" if p == 0 else None,
+        )
     shown = False
     for p, n in zip(pos, names):
         if paper is not None and n in paper:
             m, s = paper[n]
-            ax.errorbar(p + 0.08, m, yerr=s, fmt="s", color="tab:red", ms=4, capsize=3,
-                        label=None if shown else "paper: mean \u00b1 std")
+            ax.errorbar(
+                p + 0.08,
+                m,
+                yerr=s,
+                fmt="s",
+                color="tab:red",
+                ms=4,
+                capsize=3,
+                label=None if shown else "paper: mean \u00b1 std",
+            )
             shown = True
     ax.axhline(cap, color="0.5", ls="--", lw=0.8)
     ax.text(pos[-1] + 0.45, cap, f"cap {cap}", fontsize=7, va="bottom", ha="right", color="0.4")

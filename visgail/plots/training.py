@@ -64,8 +64,11 @@ def goals_per_layout(rows: Sequence[Mapping], num_envs: int) -> tuple[np.ndarray
 def plot_disc_accuracy(rows: Sequence[Mapping], ax: Axes | None = None, *, title: str | None = None) -> Axes:
     """Overall, expert and policy accuracy per iteration, with chance (0.5) dashed."""
     ax = _new_axes(ax)
-    styles = (("disc_acc", "overall", "black", 1.6), ("disc_acc_expert", "on expert pairs", GROUP_COLOURS[0], 1.0),
-              ("disc_acc_policy", "on policy pairs", GROUP_COLOURS[1], 1.0))
+    styles = (
+        ("disc_acc", "overall", "black", 1.6),
+        ("disc_acc_expert", "on expert pairs", GROUP_COLOURS[0], 1.0),
+        ("disc_acc_policy", "on policy pairs", GROUP_COLOURS[1], 1.0),
+    )
     for key, label, colour, width in styles:
         it, val = metric_series(rows, key)
         ax.plot(it, val, color=colour, linewidth=width, label=label)
@@ -109,21 +112,32 @@ def moving_average(values: np.ndarray, window: int) -> np.ndarray:
         return np.where(n > 0, (sums[hi] - sums[lo]) / n, np.nan)
 
 
-def _plot_series(ax: Axes, it: np.ndarray, val: np.ndarray, *, label: str | None, colour: str | None,
-                 smooth: int) -> None:
+def _plot_series(
+    ax: Axes, it: np.ndarray, val: np.ndarray, *, label: str | None, colour: str | None, smooth: int
+) -> None:
     """Raw points and line; with ``smooth > 1`` the raw series faint and its
     ``moving_average`` bold (the label goes to the bold line)."""
     if smooth <= 1:
         ax.plot(it, val, marker=".", markersize=3, linewidth=1.0, label=label, color=colour)
         return
     (raw,) = ax.plot(it, val, marker=".", markersize=2, linewidth=0.6, alpha=0.35, color=colour)
-    ax.plot(it, moving_average(val, smooth), linewidth=1.8, color=raw.get_color(),
-            label=f"{label}, mean of {smooth}" if label else f"mean of last {smooth}")
+    ax.plot(
+        it,
+        moving_average(val, smooth),
+        linewidth=1.8,
+        color=raw.get_color(),
+        label=f"{label}, mean of {smooth}" if label else f"mean of last {smooth}",
+    )
 
 
 def plot_episode_length(
-    rows: Sequence[Mapping], ax: Axes | None = None, *, label: str | None = None, title: str | None = None,
-    colour: str | None = None, smooth: int = 1,
+    rows: Sequence[Mapping],
+    ax: Axes | None = None,
+    *,
+    label: str | None = None,
+    title: str | None = None,
+    colour: str | None = None,
+    smooth: int = 1,
 ) -> Axes:
     """Mean length of the episodes that ended in each iteration's rollout (gaps where
     none did); ``smooth > 1`` adds a trailing mean over that many iterations."""
@@ -138,8 +152,14 @@ def plot_episode_length(
 
 
 def plot_goals_per_layout(
-    rows: Sequence[Mapping], num_envs: int, ax: Axes | None = None, *, label: str | None = None,
-    title: str | None = None, colour: str | None = None, smooth: int = 1,
+    rows: Sequence[Mapping],
+    num_envs: int,
+    ax: Axes | None = None,
+    *,
+    label: str | None = None,
+    title: str | None = None,
+    colour: str | None = None,
+    smooth: int = 1,
 ) -> Axes:
     """``goals_per_layout`` per iteration; ``smooth`` as in ``plot_episode_length``."""
     ax = _new_axes(ax)
@@ -153,7 +173,11 @@ def plot_goals_per_layout(
 
 
 def plot_embedding_map(
-    points: np.ndarray, labels: np.ndarray, ax: Axes | None = None, *, title: str | None = None,
+    points: np.ndarray,
+    labels: np.ndarray,
+    ax: Axes | None = None,
+    *,
+    title: str | None = None,
     names: Sequence[str] = GROUP_NAMES,
 ) -> Axes:
     """A 2-D scatter of ``(N, 2)`` points coloured by ``(N,)`` labels 0 (expert) / 1
@@ -164,8 +188,15 @@ def plot_embedding_map(
     ax = _new_axes(ax, (4.0, 4.0))
     for group, (name, colour) in enumerate(zip(names, GROUP_COLOURS)):
         sel = labels == group
-        ax.scatter(points[sel, 0], points[sel, 1], s=6, alpha=0.6, color=colour, linewidths=0,
-                   label=f"{name} ({int(sel.sum())})")
+        ax.scatter(
+            points[sel, 0],
+            points[sel, 1],
+            s=6,
+            alpha=0.6,
+            color=colour,
+            linewidths=0,
+            label=f"{name} ({int(sel.sum())})",
+        )
     ax.set_xticks([])
     ax.set_yticks([])
     ax.set_aspect("equal", adjustable="datalim")
@@ -202,12 +233,25 @@ def plot_steps_comparison(
     stds = [ours[n]["std"] for n in names]
     ax.bar(x - shift, means, width, yerr=stds, capsize=3, color="tab:blue", label="ours")
     for xi, n in zip(x, names):
-        ax.text(xi - shift, ours[n]["mean"] + ours[n]["std"] + 4, f"{100 * ours[n]['success_rate']:.0f}%",
-                ha="center", va="bottom", fontsize=7)
+        ax.text(
+            xi - shift,
+            ours[n]["mean"] + ours[n]["std"] + 4,
+            f"{100 * ours[n]['success_rate']:.0f}%",
+            ha="center",
+            va="bottom",
+            fontsize=7,
+        )
     known = [(xi, paper[n]) for xi, n in zip(x, names) if n in paper]
     if known:
-        ax.bar([xi + shift for xi, _ in known], [m for _, (m, _) in known], width,
-               yerr=[s for _, (_, s) in known], capsize=3, color="0.7", label="paper")
+        ax.bar(
+            [xi + shift for xi, _ in known],
+            [m for _, (m, _) in known],
+            width,
+            yerr=[s for _, (_, s) in known],
+            capsize=3,
+            color="0.7",
+            label="paper",
+        )
     if cap is not None:
         ax.axhline(cap, color="0.4", linestyle="--", linewidth=0.8, label=f"cap ({cap:.0f})")
     ax.set_xticks(x, names, fontsize=8)

@@ -49,9 +49,7 @@ class Rollout:
     """Whether the episode ended on the goal (else it hit the cap or ``max_steps``)."""
 
 
-def record_rollout(
-    env: Any, policy: Callable[[Any], Any], *, seed: int, max_steps: int | None = None
-) -> Rollout:
+def record_rollout(env: Any, policy: Callable[[Any], Any], *, seed: int, max_steps: int | None = None) -> Rollout:
     """Play one episode of ``env`` from ``reset(seed=seed)``.
 
     ``policy`` is called with the env (the ``visgail.Expert`` convention) and returns
@@ -124,8 +122,10 @@ class RolloutViewer(widgets.VBox):
         last = len(frames) - 1
         self.play = widgets.Play(value=0, min=0, max=last, step=1, interval=interval_ms, description="Play")
         self.slider = widgets.IntSlider(value=0, min=0, max=last, step=1, description="Step")
-        self._links = (widgets.jslink((self.play, "value"), (self.slider, "value")),
-                       widgets.link((self.play, "value"), (self.slider, "value")))
+        self._links = (
+            widgets.jslink((self.play, "value"), (self.slider, "value")),
+            widgets.link((self.play, "value"), (self.slider, "value")),
+        )
         self.image = widgets.Image(value=self.png(0), format="png", width=width, height=width)
         self.label = widgets.Label(value=self.caption(0))
         self.slider.observe(self._on_step, names="value")

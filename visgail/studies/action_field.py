@@ -73,8 +73,9 @@ def action_field(
     goal_pos: Cell | None = (5, 5),
 ) -> ActionField:
     """Query ``policy`` (observations -> actions, batched numpy) at every cell."""
-    world, obs = layout_with_agent_everywhere(game, obs_type=obs_type, continuous=continuous, seed=seed,
-                                              goal_pos=goal_pos)
+    world, obs = layout_with_agent_everywhere(
+        game, obs_type=obs_type, continuous=continuous, seed=seed, goal_pos=goal_pos
+    )
     actions = np.asarray(policy(obs))
     if continuous:
         moves = actions.astype(np.float64).reshape(len(obs), 2)

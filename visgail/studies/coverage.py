@@ -40,6 +40,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from visgail.env.datasets import expert_dataset
+from visgail.env.expert import DEFAULT_NOISE_STD
+from visgail.learn.bc import BCConfig, train_bc
+from visgail.learn.dagger import DAggerConfig, train_dagger
+from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, random_policy, torch_policy
+from visgail.learn.nets import ImageEncoder, Policy
 from visgail.studies.action_field import (
     ActionField,
     action_field,
@@ -48,12 +54,6 @@ from visgail.studies.action_field import (
     visited_cells,
 )
 from visgail.studies.results import choose_budget, jsonable
-from visgail.learn.bc import BCConfig, train_bc
-from visgail.learn.dagger import DAggerConfig, train_dagger
-from visgail.env.datasets import expert_dataset
-from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, random_policy, torch_policy
-from visgail.env.expert import DEFAULT_NOISE_STD
-from visgail.learn.nets import ImageEncoder, Policy
 
 VARIANTS: tuple[str, ...] = ("bc", "dart", "spawn_anywhere", "dagger")
 BUDGETS: tuple[str, ...] = ("full", "quick")
@@ -75,9 +75,15 @@ class CoverageBudget:
     """BC Adam rate (InfoGAIL: 1e-4; larger for the short budget)."""
     dart_noise_std: float = 0.5
     """The ``"dart"`` demonstrations' expert noise (default expert: 0.1)."""
-    dagger: DAggerConfig = field(default_factory=lambda: DAggerConfig(
-        rounds=3, num_envs=40, n_steps=10, bc=BCConfig(epochs=2, batch_size=128, lr=1e-3, lr_decay=1.0),
-        eval_layouts=0))
+    dagger: DAggerConfig = field(
+        default_factory=lambda: DAggerConfig(
+            rounds=3,
+            num_envs=40,
+            n_steps=10,
+            bc=BCConfig(epochs=2, batch_size=128, lr=1e-3, lr_decay=1.0),
+            eval_layouts=0,
+        )
+    )
     """The ``"dagger"`` rounds (1200 expert labels in all by default)."""
     n_eval: int = 500
     """Layouts of the steps-to-goal evaluation (spawn anywhere, Goal0 at (5, 5))."""
@@ -88,9 +94,14 @@ class CoverageBudget:
 COVERAGE_BUDGETS: dict[str, CoverageBudget] = {
     "full": CoverageBudget(),
     "quick": CoverageBudget(
-        n_demos=40, bc_samples=300, n_eval=10, n_field_layouts=1,
-        dagger=DAggerConfig(rounds=1, num_envs=4, n_steps=5, bc=BCConfig(epochs=1, batch_size=64, lr=1e-3),
-                            eval_layouts=0)),
+        n_demos=40,
+        bc_samples=300,
+        n_eval=10,
+        n_field_layouts=1,
+        dagger=DAggerConfig(
+            rounds=1, num_envs=4, n_steps=5, bc=BCConfig(epochs=1, batch_size=64, lr=1e-3), eval_layouts=0
+        ),
+    ),
 }
 
 
@@ -98,18 +109,23 @@ def _bc_epochs(n_frames: int, samples: int, val_fraction: float) -> int:
     return max(1, math.ceil(samples / max(1, round(n_frames * (1 - val_fraction)))))
 
 
-def field_to_dict(field_: ActionField, *, game: int, seed: int, continuous: bool,
-                  goal_pos: tuple[int, int] | None) -> dict[str, Any]:
+def field_to_dict(
+    field_: ActionField, *, game: int, seed: int, continuous: bool, goal_pos: tuple[int, int] | None
+) -> dict[str, Any]:
     """A JSON-ready ``ActionField`` (the ``field`` entry of ``run_coverage_variant``):
     ``{"game", "seed", "continuous", "goal_pos"`` (the arguments ``action_field`` drew the
     layout with), ``"goal"`` (Goal0's cell ``[x, y]`` or ``None``), ``"cells"`` (100
     ``[x, y]`` ints), ``"actions"`` (100 ``[dx, dy]`` floats, ``y`` down)``}``; the layout
     itself is not stored: ``field_from_dict`` redraws it from ``game`` / ``seed``."""
-    return {"game": int(game), "seed": int(seed), "continuous": bool(continuous),
-            "goal_pos": None if goal_pos is None else [int(v) for v in goal_pos],
-            "goal": None if field_.goal is None else [int(v) for v in field_.goal],
-            "cells": np.asarray(field_.cells, np.int64).tolist(),
-            "actions": jsonable(np.asarray(field_.actions, np.float64))}
+    return {
+        "game": int(game),
+        "seed": int(seed),
+        "continuous": bool(continuous),
+        "goal_pos": None if goal_pos is None else [int(v) for v in goal_pos],
+        "goal": None if field_.goal is None else [int(v) for v in field_.goal],
+        "cells": np.asarray(field_.cells, np.int64).tolist(),
+        "actions": jsonable(np.asarray(field_.actions, np.float64)),
+    }
 
 
 def field_from_dict(d: dict[str, Any]) -> ActionField:
@@ -120,8 +136,13 @@ def field_from_dict(d: dict[str, Any]) -> ActionField:
     if missing:
         raise ValueError(f"field dict lacks {sorted(missing)}: expected the keys of field_to_dict")
     goal_pos = d.get("goal_pos", d["goal"])
-    world, _ = layout_with_agent_everywhere(int(d["game"]), obs_type="manyhot", continuous=bool(d.get("continuous", True)),
-                                            seed=int(d["seed"]), goal_pos=None if goal_pos is None else tuple(goal_pos))
+    world, _ = layout_with_agent_everywhere(
+        int(d["game"]),
+        obs_type="manyhot",
+        continuous=bool(d.get("continuous", True)),
+        seed=int(d["seed"]),
+        goal_pos=None if goal_pos is None else tuple(goal_pos),
+    )
     cells = np.asarray(d["cells"], np.int64).reshape(-1, 2)
     world.agent = cells.astype(np.float64)
     goal = next(((x, y) for o, x, y in world.layouts[0].objects if o.name == "GOAL0"), None)
@@ -133,7 +154,11 @@ def field_from_dict(d: dict[str, Any]) -> ActionField:
 
 
 def run_coverage_variant(
-    variant: str, seed: int, *, budget: str | CoverageBudget = "full", data_dir: str | None = None,
+    variant: str,
+    seed: int,
+    *,
+    budget: str | CoverageBudget = "full",
+    data_dir: str | None = None,
     progress: bool = False,
 ) -> dict[str, Any]:
     """Train and measure one coverage variant (``VARIANTS``) for one seed.
@@ -155,8 +180,9 @@ def run_coverage_variant(
         raise ValueError(f"unknown coverage variant {variant!r}: choose one of {list(VARIANTS)}")
     b = choose_budget(budget, COVERAGE_BUDGETS)
     t0 = time.process_time()
-    common = dict(obs_type="image", action_type="continuous", seed=seed, directory=data_dir, progress=progress,
-                  goal_pos=GOAL)
+    common = dict(
+        obs_type="image", action_type="continuous", seed=seed, directory=data_dir, progress=progress, goal_pos=GOAL
+    )
     reference = expert_dataset(1, b.n_demos, spawn_radius=SPAWN_RADIUS, **common)
     noise = b.dart_noise_std if variant == "dart" else DEFAULT_NOISE_STD
     if variant == "dart":
@@ -172,22 +198,48 @@ def run_coverage_variant(
     train_bc(policy, demos, bc, seed=seed, progress=progress)
     history, data = None, demos
     if variant == "dagger":
-        res = train_dagger(policy, demos, b.dagger, game=1, obs_type="image", action_type="continuous", seed=seed,
-                           goal_pos=GOAL, spawn_radius=None, progress=progress)
+        res = train_dagger(
+            policy,
+            demos,
+            b.dagger,
+            game=1,
+            obs_type="image",
+            action_type="continuous",
+            seed=seed,
+            goal_pos=GOAL,
+            spawn_radius=None,
+            progress=progress,
+        )
         history, data = res.history, res.dataset
-    ev = evaluate(torch_policy(policy, deterministic=False, seed=seed), 1, b.n_eval, seed=EVAL_SEED + seed,
-                  goal_pos=GOAL, spawn_radius=None)
+    ev = evaluate(
+        torch_policy(policy, deterministic=False, seed=seed),
+        1,
+        b.n_eval,
+        seed=EVAL_SEED + seed,
+        goal_pos=GOAL,
+        spawn_radius=None,
+    )
     visited = visited_cells(reference)
     mean_action = torch_policy(policy, deterministic=True)
     field_ = action_field(mean_action, 1, obs_type="image", continuous=True, seed=seed, goal_pos=GOAL)
-    return jsonable({
-        "variant": variant, "seed": seed, "n_demos": b.n_demos, "noise_std": noise, "n_frames": len(data.actions),
-        "n_dagger_labels": len(data.actions) - len(demos.actions), "bc_epochs": bc.epochs, "eval": ev.to_dict(),
-        "agreement": field_agreement(mean_action, visited, range(seed, seed + b.n_field_layouts), goal_pos=GOAL),
-        "field": field_to_dict(field_, game=1, seed=seed, continuous=True, goal_pos=GOAL),
-        "visited": visited, "visited_own": visited_cells(data), "dagger_history": history,
-        "cpu_s": time.process_time() - t0,
-    })
+    return jsonable(
+        {
+            "variant": variant,
+            "seed": seed,
+            "n_demos": b.n_demos,
+            "noise_std": noise,
+            "n_frames": len(data.actions),
+            "n_dagger_labels": len(data.actions) - len(demos.actions),
+            "bc_epochs": bc.epochs,
+            "eval": ev.to_dict(),
+            "agreement": field_agreement(mean_action, visited, range(seed, seed + b.n_field_layouts), goal_pos=GOAL),
+            "field": field_to_dict(field_, game=1, seed=seed, continuous=True, goal_pos=GOAL),
+            "visited": visited,
+            "visited_own": visited_cells(data),
+            "dagger_history": history,
+            "cpu_s": time.process_time() - t0,
+        }
+    )
 
 
 def coverage_reference(seed: int, *, budget: str | CoverageBudget = "full") -> dict[str, dict[str, float | int]]:
@@ -195,5 +247,9 @@ def coverage_reference(seed: int, *, budget: str | CoverageBudget = "full") -> d
     layouts (Goal0 at (5, 5), spawn anywhere, seed ``EVAL_SEED + seed``)."""
     b = choose_budget(budget, COVERAGE_BUDGETS)
     kw = dict(seed=EVAL_SEED + seed, goal_pos=GOAL, spawn_radius=None)
-    return jsonable({"expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, **kw).to_dict(),
-                     "random": evaluate(random_policy("continuous", seed=seed), 1, b.n_eval, **kw).to_dict()})
+    return jsonable(
+        {
+            "expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, **kw).to_dict(),
+            "random": evaluate(random_policy("continuous", seed=seed), 1, b.n_eval, **kw).to_dict(),
+        }
+    )

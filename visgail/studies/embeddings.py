@@ -90,9 +90,7 @@ def expert_states(dataset: ExpertDataset, n_states: int, *, seed: int) -> np.nda
 
 
 @torch.no_grad()
-def policy_states(
-    policy: nn.Module, config: GAILConfig, n_states: int, *, seed: int, num_envs: int = 10
-) -> np.ndarray:
+def policy_states(policy: nn.Module, config: GAILConfig, n_states: int, *, seed: int, num_envs: int = 10) -> np.ndarray:
     """``n_states`` observations the policy visits: ``num_envs`` fresh layouts of
     ``config``'s game (reset with ``seed``; ``config`` also gives the observation and
     action types, the episode cap and any fixed goal or spawn radius) rolled out for

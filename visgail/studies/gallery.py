@@ -110,11 +110,24 @@ def episode_steps(
 
     if action_type not in ACTION_TYPES:
         raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
-    result = evaluate(expert_policy(noise_std, seed), game, n_layouts, obs_type="manyhot",
-                      action_type=action_type, seed=seed, max_steps=max_steps)
+    result = evaluate(
+        expert_policy(noise_std, seed),
+        game,
+        n_layouts,
+        obs_type="manyhot",
+        action_type=action_type,
+        seed=seed,
+        max_steps=max_steps,
+    )
     # the same layouts again, only to read their fewest-move counts
-    env = gym.make_vec(visgail.GAMES[game], num_envs=int(n_layouts), vectorization_mode="vector_entry_point",
-                       obs_type="manyhot", action_type=action_type, max_steps=max_steps)
+    env = gym.make_vec(
+        visgail.GAMES[game],
+        num_envs=int(n_layouts),
+        vectorization_mode="vector_entry_point",
+        obs_type="manyhot",
+        action_type=action_type,
+        max_steps=max_steps,
+    )
     env.reset(seed=seed)
     optimal = np.array([layout.optimal_moves() for layout in find_world(env).layouts], dtype=np.int64)
     env.close()
@@ -130,9 +143,7 @@ def evaluate_expert(
     seed: int = 0,
 ) -> ExpertStats:
     """Summarise ``episode_steps`` for one game (see the module docstring)."""
-    steps, success, optimal = episode_steps(
-        game, n_layouts, action_type=action_type, noise_std=noise_std, seed=seed
-    )
+    steps, success, optimal = episode_steps(game, n_layouts, action_type=action_type, noise_std=noise_std, seed=seed)
     return ExpertStats(
         game=int(game),
         action_type=action_type,

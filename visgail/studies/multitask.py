@@ -63,12 +63,12 @@ from tqdm.auto import tqdm
 
 from visgail.env.constants import GRID_SIZE, Obj
 from visgail.env.datasets import expert_dataset
-from visgail.learn.evaluate import EnvPolicy, EvalResult, evaluate, expert_policy
 from visgail.env.expert import find_world, heading_actions
 from visgail.env.games import GAME_CLASSES, get_game
+from visgail.env.world import World
+from visgail.learn.evaluate import EnvPolicy, EvalResult, evaluate, expert_policy
 from visgail.learn.keypoints import CellKeypointEncoder
 from visgail.learn.nets import Policy
-from visgail.env.world import World
 
 ALL_GAMES: tuple[int, ...] = tuple(sorted(GAME_CLASSES))
 TASK_DIM: int = 31
@@ -181,7 +181,9 @@ class TaskEncoder(nn.Module):
         k, self.selectors = keypoints, selectors
         per_map = 2 + (2 * k if nearest_beta > 0 else 0)  # a keypoint and its nearest-instance offsets
         self.select = (
-            nn.Sequential(nn.Linear(TASK_DIM + k, 64), nn.LeakyReLU(), nn.Linear(64, selectors * k)) if selectors else None
+            nn.Sequential(nn.Linear(TASK_DIM + k, 64), nn.LeakyReLU(), nn.Linear(64, selectors * k))
+            if selectors
+            else None
         )
         feats = k * (per_map + 1) + selectors * per_map + TASK_DIM
         self.mix = nn.Sequential(nn.Linear(feats, mix_hidden), nn.LeakyReLU())
@@ -221,8 +223,14 @@ class MultiTaskPolicy(Policy):
     a categorical over {left, up, right, down}."""
 
     def __init__(self, config: MultiTaskConfig = MultiTaskConfig()) -> None:
-        enc = TaskEncoder(config.keypoints, config.hidden, config.nearest_beta, config.mix_hidden, config.selectors,
-                          config.logit_scale)
+        enc = TaskEncoder(
+            config.keypoints,
+            config.hidden,
+            config.nearest_beta,
+            config.mix_hidden,
+            config.selectors,
+            config.logit_scale,
+        )
         super().__init__(enc, discrete=True)
         self.progress_input = config.progress_input
 
@@ -283,8 +291,15 @@ def _epochs(policy, opt, data, epochs: int, batch: int, rng, history: list, phas
             opt.step()
             loss_sum += loss.item() * len(rows)
             correct += int((dist.probs.argmax(-1) == act).sum())
-        history.append({"epoch": len(history), "phase": phase, "samples": len(actions),
-                        "train_loss": loss_sum / len(actions), "train_acc": correct / len(actions)})
+        history.append(
+            {
+                "epoch": len(history),
+                "phase": phase,
+                "samples": len(actions),
+                "train_loss": loss_sum / len(actions),
+                "train_acc": correct / len(actions),
+            }
+        )
         bar.update(1)
         bar.set_postfix(loss=f"{history[-1]['train_loss']:.3f}", samples=len(actions))
 
@@ -296,8 +311,13 @@ def dagger_labels(policy: MultiTaskPolicy, game: int, config: MultiTaskConfig, *
     actions)``; ``heading_actions`` labels them (noise ``label_noise_std``)."""
     from visgail import GAMES
 
-    env = gym.make_vec(GAMES[game], num_envs=config.dagger_envs, vectorization_mode="vector_entry_point",
-                       obs_type="image", action_type="discrete")
+    env = gym.make_vec(
+        GAMES[game],
+        num_envs=config.dagger_envs,
+        vectorization_mode="vector_entry_point",
+        obs_type="image",
+        action_type="discrete",
+    )
     env.reset(seed=seed)
     world, rng = find_world(env), np.random.default_rng([seed, 2])
     agent = MultiTaskEnvPolicy(policy, deterministic=config.deterministic)
@@ -329,8 +349,10 @@ def train_multitask(config: MultiTaskConfig = MultiTaskConfig(), *, seed: int, p
     with tqdm(total=total, desc="multi-task BC", unit="epoch", disable=not progress) as bar:
         _epochs(policy, opt, data, config.epochs, config.batch_size, rng, history, "bc", bar)
         for r in range(config.dagger_rounds):
-            new = [dagger_labels(policy, g, config, seed=DAGGER_SEED + 10_000 * r + 1_000 * g + seed, gen=gen)
-                   for g in games]
+            new = [
+                dagger_labels(policy, g, config, seed=DAGGER_SEED + 10_000 * r + 1_000 * g + seed, gen=gen)
+                for g in games
+            ]
             data = tuple(np.concatenate([d, *n]) for d, *n in zip(data, *new))
             _epochs(policy, opt, data, config.dagger_epochs, config.batch_size, rng, history, f"dagger{r + 1}", bar)
     return policy, history
@@ -347,8 +369,18 @@ def evaluate_multitask(
 
 BUDGETS: dict[str, tuple[dict, int]] = {
     "full": ({}, 200),
-    "quick": ({"n_trajectories": 10, "epochs": 3, "dagger_rounds": 1, "dagger_envs": 4, "dagger_steps": 8,
-               "dagger_epochs": 1, "keypoints": 8}, 20),
+    "quick": (
+        {
+            "n_trajectories": 10,
+            "epochs": 3,
+            "dagger_rounds": 1,
+            "dagger_envs": 4,
+            "dagger_steps": 8,
+            "dagger_epochs": 1,
+            "keypoints": 8,
+        },
+        20,
+    ),
 }
 """``run_multitask`` budgets: config overrides and evaluation layouts per game."""
 
@@ -366,10 +398,16 @@ def run_multitask(seed: int, *, budget: str = "full", games=ALL_GAMES, progress:
     policy, history = train_multitask(config, seed=seed, progress=progress)
     results = evaluate_multitask(policy, config.games, n_eval, seed=seed, deterministic=config.deterministic)
     cpu = time.process_time() - start
-    expert = {g: evaluate(expert_policy(seed=seed), g, n_eval, obs_type="image", action_type="discrete").to_dict()
-              for g in config.games}
+    expert = {
+        g: evaluate(expert_policy(seed=seed), g, n_eval, obs_type="image", action_type="discrete").to_dict()
+        for g in config.games
+    }
     bc_samples = next(h["samples"] for h in history)
     return {
-        "config": asdict(config), "per_game": {g: r.to_dict() for g, r in results.items()}, "expert": expert,
-        "history": history, "dagger_labels": history[-1]["samples"] - bc_samples, "cpu_s": cpu,
+        "config": asdict(config),
+        "per_game": {g: r.to_dict() for g, r in results.items()},
+        "expert": expert,
+        "history": history,
+        "dagger_labels": history[-1]["samples"] - bc_samples,
+        "cpu_s": cpu,
     }

@@ -50,13 +50,13 @@ from sklearn.model_selection import GroupKFold, KFold
 from sklearn.preprocessing import StandardScaler
 from tqdm.auto import tqdm
 
-from visgail.learn.bc import BCConfig, train_bc
 from visgail.env.constants import GRID_SIZE, Obj
 from visgail.env.datasets import expert_dataset, generate_dataset
 from visgail.env.games import get_game
+from visgail.env.world import World
+from visgail.learn.bc import BCConfig, train_bc
 from visgail.learn.keypoints import CellKeypointEncoder
 from visgail.learn.nets import ImageEncoder, ManyHotEncoder, Policy
-from visgail.env.world import World
 
 OBS_TYPES: tuple[str, ...] = ("image", "manyhot")
 TARGETS: tuple[str, ...] = ("agent x", "agent y", "goal x", "goal y")
@@ -91,10 +91,12 @@ class ProbeBudget:
 
 
 BUDGETS: dict[str, ProbeBudget] = {
-    "full": ProbeBudget(n_layouts=500, cells_per_layout=3, n_folds=5, n_demos=100, cnn_epochs=20,
-                        manyhot_epochs=40, keypoint_epochs=200),
-    "quick": ProbeBudget(n_layouts=40, cells_per_layout=3, n_folds=3, n_demos=10, cnn_epochs=2,
-                         manyhot_epochs=5, keypoint_epochs=10),
+    "full": ProbeBudget(
+        n_layouts=500, cells_per_layout=3, n_folds=5, n_demos=100, cnn_epochs=20, manyhot_epochs=40, keypoint_epochs=200
+    ),
+    "quick": ProbeBudget(
+        n_layouts=40, cells_per_layout=3, n_folds=3, n_demos=10, cnn_epochs=2, manyhot_epochs=5, keypoint_epochs=10
+    ),
 }
 BC_RECIPE = dict(batch_size=64, lr=1e-3, lr_decay=1.0, loss="nll")
 """BC settings for the probed policies (discrete actions): the recipe under which the
@@ -131,7 +133,12 @@ class ProbeData:
 
 
 def probe_data(
-    obs_type: str, n_layouts: int, seed: int, *, cells_per_layout: int = 3, test_fraction: float = 0.2,
+    obs_type: str,
+    n_layouts: int,
+    seed: int,
+    *,
+    cells_per_layout: int = 3,
+    test_fraction: float = 0.2,
     game: int = 1,
 ) -> ProbeData:
     """``n_layouts * cells_per_layout`` observations of fresh layouts of ``game`` (Goal0
@@ -160,8 +167,13 @@ def probe_data(
     obs = np.stack(frames, axis=1).reshape(n_layouts * cells_per_layout, *frames[0].shape[1:])
     test_layouts = np.random.default_rng([PROBE_STREAM + 1, seed]).permutation(n_layouts)[:n_test]
     layout_idx = np.repeat(np.arange(n_layouts), cells_per_layout)
-    return ProbeData(obs, cells.reshape(-1, 2), np.repeat(goal, cells_per_layout, axis=0), layout_idx,
-                     ~np.isin(layout_idx, test_layouts))
+    return ProbeData(
+        obs,
+        cells.reshape(-1, 2),
+        np.repeat(goal, cells_per_layout, axis=0),
+        layout_idx,
+        ~np.isin(layout_idx, test_layouts),
+    )
 
 
 @torch.no_grad()
@@ -175,15 +187,18 @@ def encoder_features(encoder: torch.nn.Module, obs: np.ndarray, batch_size: int 
     was_training = encoder.training
     encoder.eval()
     try:
-        out = [encoder(torch.from_numpy(np.ascontiguousarray(obs[a : a + batch_size])).to(device)).cpu().numpy()
-               for a in range(0, len(obs), batch_size)]
+        out = [
+            encoder(torch.from_numpy(np.ascontiguousarray(obs[a : a + batch_size])).to(device)).cpu().numpy()
+            for a in range(0, len(obs), batch_size)
+        ]
     finally:
         encoder.train(was_training)
     return np.concatenate(out).reshape(len(obs), -1).astype(np.float64)
 
 
-def cv_alphas(x: np.ndarray, y: np.ndarray, *, groups: np.ndarray | None = None, alphas: np.ndarray = ALPHAS,
-              n_folds: int = 5) -> np.ndarray:
+def cv_alphas(
+    x: np.ndarray, y: np.ndarray, *, groups: np.ndarray | None = None, alphas: np.ndarray = ALPHAS, n_folds: int = 5
+) -> np.ndarray:
     """``(T,)`` the penalty in ``alphas`` with the least K-fold squared error for each of
     the ``T`` columns of ``y``; folds by ``groups`` when given (``GroupKFold``).
 
@@ -209,8 +224,15 @@ def cv_alphas(x: np.ndarray, y: np.ndarray, *, groups: np.ndarray | None = None,
 
 
 def linear_probe(
-    train_x: np.ndarray, train_y: np.ndarray, test_x: np.ndarray, test_y: np.ndarray, *,
-    groups: np.ndarray | None = None, alphas: np.ndarray = ALPHAS, n_folds: int = 5, clip: bool = True,
+    train_x: np.ndarray,
+    train_y: np.ndarray,
+    test_x: np.ndarray,
+    test_y: np.ndarray,
+    *,
+    groups: np.ndarray | None = None,
+    alphas: np.ndarray = ALPHAS,
+    n_folds: int = 5,
+    clip: bool = True,
 ) -> dict:
     """Fit standardised ridge from features ``(N, D)`` to ``(N, 4)`` targets
     ``(agent x, agent y, goal x, goal y)`` and score it on the test split (module
@@ -228,8 +250,9 @@ def linear_probe(
     if train_y.ndim != 2 or train_y.shape[1] != len(TARGETS) or test_y.shape[1:] != train_y.shape[1:]:
         raise ValueError(f"train_y and test_y must be (N, 4) {TARGETS}, got {train_y.shape} and {test_y.shape}")
     if len(train_x) != len(train_y) or len(test_x) != len(test_y) or train_x.shape[1:] != test_x.shape[1:]:
-        raise ValueError(f"features and targets disagree: {train_x.shape}, {train_y.shape}, {test_x.shape}, "
-                         f"{test_y.shape}")
+        raise ValueError(
+            f"features and targets disagree: {train_x.shape}, {train_y.shape}, {test_x.shape}, {test_y.shape}"
+        )
     scaler = StandardScaler().fit(train_x)
     xtr, xte = scaler.transform(train_x), scaler.transform(test_x)
     if clip:  # no extrapolation along a feature seen (almost) constant in training
@@ -256,12 +279,17 @@ def probe_features(features: np.ndarray, data: ProbeData, *, n_folds: int = 5) -
 
 
 def _data(obs_type: str, seed: int, budget: ProbeBudget) -> ProbeData:
-    return probe_data(obs_type, budget.n_layouts, seed, cells_per_layout=budget.cells_per_layout,
-                      test_fraction=budget.test_fraction)
+    return probe_data(
+        obs_type, budget.n_layouts, seed, cells_per_layout=budget.cells_per_layout, test_fraction=budget.test_fraction
+    )
 
 
 def probe_encoder(
-    encoder: torch.nn.Module | None, obs_type: str, seed: int, budget: str | ProbeBudget = "full", *,
+    encoder: torch.nn.Module | None,
+    obs_type: str,
+    seed: int,
+    budget: str | ProbeBudget = "full",
+    *,
     data: ProbeData | None = None,
 ) -> dict:
     """Probe ``encoder`` (a module, a ``Policy`` whose ``.encoder`` is used, or None for
@@ -293,8 +321,12 @@ def _encoders(budget: ProbeBudget) -> list[tuple[str, str, str, object, int]]:
 
 
 def run_probes(
-    seed: int, *, budget: str | ProbeBudget = "full", extra: Mapping[str, tuple[torch.nn.Module, str]] | None = None,
-    demo_seed: int = 0, progress: bool = False,
+    seed: int,
+    *,
+    budget: str | ProbeBudget = "full",
+    extra: Mapping[str, tuple[torch.nn.Module, str]] | None = None,
+    demo_seed: int = 0,
+    progress: bool = False,
 ) -> dict:
     """Train BC policies (discrete Game 1, ``BC_RECIPE``) with each encoder of
     ``_encoders`` on ``budget.n_demos`` demonstrations of ``demo_seed``, and probe each
@@ -318,29 +350,53 @@ def run_probes(
     def add(label: str, rep: str, training: str, obs_type: str, encoder, **more) -> None:
         t0 = time.process_time()
         res = probe_encoder(encoder, obs_type, seed, b, data=data[obs_type])
-        rows.append({"seed": seed, "encoder": label, "representation": rep, "training": training,
-                     "obs_type": obs_type, **res, "probe_cpu_s": time.process_time() - t0, **more})
+        rows.append(
+            {
+                "seed": seed,
+                "encoder": label,
+                "representation": rep,
+                "training": training,
+                "obs_type": obs_type,
+                **res,
+                "probe_cpu_s": time.process_time() - t0,
+                **more,
+            }
+        )
 
     demos = {t: _demos(t, b.n_demos, demo_seed) for t in OBS_TYPES}
-    for k, (label, rep, obs_type, make, epochs) in enumerate(tqdm(_encoders(b), desc=f"probes seed {seed}",
-                                                                 disable=not progress)):
+    for k, (label, rep, obs_type, make, epochs) in enumerate(
+        tqdm(_encoders(b), desc=f"probes seed {seed}", disable=not progress)
+    ):
         torch.manual_seed(seed * 1000 + k)
         policy = Policy(make(), discrete=True)
         add(f"{label}, random init", rep, "random", obs_type, policy.encoder)
         t0 = time.process_time()
         result = train_bc(policy, demos[obs_type], BCConfig(epochs=epochs, **BC_RECIPE), seed=seed, progress=False)
-        add(f"{label}, BC", rep, "bc", obs_type, policy.encoder, bc_best_epoch=result.best_epoch,
-            bc_val_acc=float(result.history[result.best_epoch]["val_acc"]), bc_cpu_s=time.process_time() - t0)
+        add(
+            f"{label}, BC",
+            rep,
+            "bc",
+            obs_type,
+            policy.encoder,
+            bc_best_epoch=result.best_epoch,
+            bc_val_acc=float(result.history[result.best_epoch]["val_acc"]),
+            bc_cpu_s=time.process_time() - t0,
+        )
     add("image pixels", "pixels", "raw", "image", None)
     add("many-hot input", "manyhot_input", "raw", "manyhot", None)
     for label, (encoder, obs_type) in (extra or {}).items():
         add(label, "given", "given", obs_type, encoder)
-    return {"seed": seed, "budget": budget if isinstance(budget, str) else "custom", "rows": rows,
-            "cpu_s": time.process_time() - start}
+    return {
+        "seed": seed,
+        "budget": budget if isinstance(budget, str) else "custom",
+        "rows": rows,
+        "cpu_s": time.process_time() - start,
+    }
 
 
-def probe_gail_run(run_dir: str | Path, seed: int, budget: str | ProbeBudget = "full", *,
-                   label: str | None = None) -> dict:
+def probe_gail_run(
+    run_dir: str | Path, seed: int, budget: str | ProbeBudget = "full", *, label: str | None = None
+) -> dict:
     """Probe the encoder of the GAIL policy saved in ``run_dir`` (``load_gail_policy``);
     one row in ``run_probes``' format (``training="gail"``). The run must be Game 1;
     its encoder is probed on random layouts (Goal0 anywhere) whatever the run's
@@ -352,8 +408,14 @@ def probe_gail_run(run_dir: str | Path, seed: int, budget: str | ProbeBudget = "
         raise ValueError(f"probes are defined on Game 1, but the run in {run_dir} is game {cfg.game}")
     rep = "cnn" if cfg.obs_type == "image" else f"manyhot{cfg.manyhot_layers}"
     res = probe_encoder(policy, cfg.obs_type, seed, budget)
-    return {"seed": seed, "encoder": label or f"GAIL ({Path(run_dir).name})", "representation": rep,
-            "training": "gail", "obs_type": cfg.obs_type, **res}
+    return {
+        "seed": seed,
+        "encoder": label or f"GAIL ({Path(run_dir).name})",
+        "representation": rep,
+        "training": "gail",
+        "obs_type": cfg.obs_type,
+        **res,
+    }
 
 
 GAIL_BUDGETS: dict[str, dict] = {
@@ -376,10 +438,15 @@ def gail_manyhot_probe(seed: int, *, layers: int, budget: str = "full", run_dir:
         raise ValueError(f"unknown budget {budget!r}: choose one of {list(GAIL_BUDGETS)}")
     g = GAIL_BUDGETS[budget]
     config = GAILConfig(
-        obs_type="manyhot", action_type="discrete", manyhot_layers=layers, iterations=g["iterations"],
-        num_envs=g["num_envs"], n_steps=g["n_steps"],
-        wgan=WGANConfig(batch_size=g["critic_batch"], warmup_iters=g["warmup_iters"],
-                        warmup_decrement=g["warmup_decrement"]),
+        obs_type="manyhot",
+        action_type="discrete",
+        manyhot_layers=layers,
+        iterations=g["iterations"],
+        num_envs=g["num_envs"],
+        n_steps=g["n_steps"],
+        wgan=WGANConfig(
+            batch_size=g["critic_batch"], warmup_iters=g["warmup_iters"], warmup_decrement=g["warmup_decrement"]
+        ),
     )
     demos = _demos("manyhot", get_budget(budget).n_demos, 0)
     start = time.process_time()

@@ -49,11 +49,11 @@ import numpy as np
 import torch
 
 from visgail import paths
+from visgail.atomic import atomic_write
+from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.airl import AIRLConfig
-from visgail.atomic import atomic_write
 from visgail.learn.bc import BCConfig, train_bc
-from visgail.env.datasets import expert_dataset
 from visgail.learn.evaluate import EVAL_SEED, evaluate, torch_policy
 from visgail.learn.gail import GAILConfig, build_policy, make_env, train_gail
 from visgail.learn.trpo import TRPOConfig
@@ -105,10 +105,30 @@ class Budget:
 
 
 BUDGETS: dict[str, Budget] = {
-    "full": Budget(n_demos=1000, bc_epochs=10, iterations=20, num_envs=8, n_steps=16, critic_batch=64,
-                   critic_iters=5, warmup_iters=40, warmup_iterations=4, n_eval=200),
-    "quick": Budget(n_demos=100, bc_epochs=2, iterations=2, num_envs=2, n_steps=4, critic_batch=16,
-                    critic_iters=1, warmup_iters=2, warmup_iterations=1, n_eval=4),
+    "full": Budget(
+        n_demos=1000,
+        bc_epochs=10,
+        iterations=20,
+        num_envs=8,
+        n_steps=16,
+        critic_batch=64,
+        critic_iters=5,
+        warmup_iters=40,
+        warmup_iterations=4,
+        n_eval=200,
+    ),
+    "quick": Budget(
+        n_demos=100,
+        bc_epochs=2,
+        iterations=2,
+        num_envs=2,
+        n_steps=4,
+        critic_batch=16,
+        critic_iters=1,
+        warmup_iters=2,
+        warmup_iterations=1,
+        n_eval=4,
+    ),
 }
 """``"full"``: the notebook's runs (about 40-50 CPU s each, plus 13 s of BC per seed);
 ``"quick"``: about 2 s, for tests."""
@@ -126,21 +146,39 @@ def variant_config(variant: str, budget: str = "full") -> GAILConfig:
         raise ValueError(f"unknown variant {variant!r}: choose one of {list(VARIANTS)}")
     b = _budget(budget)
     return GAILConfig(
-        goal_pos=GOAL, spawn_radius=None, iterations=b.iterations, num_envs=b.num_envs, n_steps=b.n_steps,
-        wgan=WGANConfig(batch_size=b.critic_batch, critic_iters=b.critic_iters, warmup_iters=b.warmup_iters,
-                        warmup_decrement=10, warmup_iterations=b.warmup_iterations),
+        goal_pos=GOAL,
+        spawn_radius=None,
+        iterations=b.iterations,
+        num_envs=b.num_envs,
+        n_steps=b.n_steps,
+        wgan=WGANConfig(
+            batch_size=b.critic_batch,
+            critic_iters=b.critic_iters,
+            warmup_iters=b.warmup_iters,
+            warmup_decrement=10,
+            warmup_iterations=b.warmup_iterations,
+        ),
         airl=AIRLConfig(batch_size=b.critic_batch, steps=b.critic_iters),
         trpo=TRPOConfig(fvp_subsample=0.1, value_epochs=2),
-        checkpoint_every=5, **VARIANTS[variant],
+        checkpoint_every=5,
+        **VARIANTS[variant],
     )
 
 
 def demonstrations(budget: str = "full", *, data_dir: str | Path | None = None):
     """The Section 4.2 demonstrations (seed 0), cached in ``data_dir`` (default ``data/``)."""
     b = _budget(budget)
-    return expert_dataset(1, b.n_demos, obs_type="image", action_type="continuous", seed=0,
-                          directory=data_dir or paths.DATA, progress=False, goal_pos=GOAL,
-                          spawn_radius=DEMO_SPAWN_RADIUS)
+    return expert_dataset(
+        1,
+        b.n_demos,
+        obs_type="image",
+        action_type="continuous",
+        seed=0,
+        directory=data_dir or paths.DATA,
+        progress=False,
+        goal_pos=GOAL,
+        spawn_radius=DEMO_SPAWN_RADIUS,
+    )
 
 
 def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
@@ -157,12 +195,15 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
     venv.close()
     torch.manual_seed(seed)
     policy = build_policy(variant_config("infogail", budget), obs_shape)
-    result = train_bc(policy, demos, BCConfig(epochs=b.bc_epochs, batch_size=128, lr=1e-3), seed=seed,
-                      progress=False)
+    result = train_bc(policy, demos, BCConfig(epochs=b.bc_epochs, batch_size=128, lr=1e-3), seed=seed, progress=False)
     bc_cpu = time.process_time() - t0
     ev = _evaluate(policy, seed, b.n_eval)
-    record = {"best_epoch": result.best_epoch, "val_mse": result.history[result.best_epoch]["val_mse"],
-              "cpu_s": bc_cpu, "eval": ev}
+    record = {
+        "best_epoch": result.best_epoch,
+        "val_mse": result.history[result.best_epoch]["val_mse"],
+        "cpu_s": bc_cpu,
+        "eval": ev,
+    }
     state = {k: v.detach().clone() for k, v in policy.state_dict().items()}
     with atomic_write(path) as f:  # a unique temporary: two workers may train the same seed's start at once
         torch.save({"policy": state, "record": json.dumps(record)}, f)
@@ -170,13 +211,28 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
 
 
 def _evaluate(policy, seed: int, n_eval: int) -> dict:
-    res = evaluate(torch_policy(policy, deterministic=False, seed=seed), 1, n_eval, obs_type="image",
-                   action_type="continuous", seed=EVAL_SEED, goal_pos=GOAL, spawn_radius=None)
+    res = evaluate(
+        torch_policy(policy, deterministic=False, seed=seed),
+        1,
+        n_eval,
+        obs_type="image",
+        action_type="continuous",
+        seed=EVAL_SEED,
+        goal_pos=GOAL,
+        spawn_radius=None,
+    )
     return {"steps_mean": res.mean, "steps_std": res.std, "success_rate": res.success_rate, "n": res.n}
 
 
-CURVE_KEYS: tuple[str, ...] = ("goals_per_env", "mean_reward", "disc_acc", "entropy", "kl", "reward_absorbing",
-                               "mean_f")
+CURVE_KEYS: tuple[str, ...] = (
+    "goals_per_env",
+    "mean_reward",
+    "disc_acc",
+    "entropy",
+    "kl",
+    "reward_absorbing",
+    "mean_f",
+)
 
 
 def _curves(rows: list[dict], num_envs: int) -> dict[str, list]:
@@ -227,9 +283,15 @@ def run_reward_variant(
     models, rows = train_gail(config, demos, run_dir, seed=seed, init_policy=init, progress=progress)
     ev = _evaluate(models.policy, seed, b.n_eval)
     result = {
-        "variant": variant, "seed": seed, "budget": budget,
-        "steps_mean": ev["steps_mean"], "steps_std": ev["steps_std"], "success_rate": ev["success_rate"],
-        "n_eval": ev["n"], "bc": bc_record, "curves": _curves(rows, config.num_envs),
+        "variant": variant,
+        "seed": seed,
+        "budget": budget,
+        "steps_mean": ev["steps_mean"],
+        "steps_std": ev["steps_std"],
+        "success_rate": ev["success_rate"],
+        "n_eval": ev["n"],
+        "bc": bc_record,
+        "curves": _curves(rows, config.num_envs),
         "gail_cpu_s": time.process_time() - t0,
         "config": dataclasses.asdict(config),
     }
@@ -245,6 +307,11 @@ def summarise(results: list[dict]) -> dict[str, dict[str, float]]:
         rs = [r for r in results if r["variant"] == name]
         steps = np.array([r["steps_mean"] for r in rs])
         succ = np.array([r["success_rate"] for r in rs])
-        out[name] = {"seeds": len(rs), "steps_mean": float(steps.mean()), "steps_sd": float(steps.std()),
-                     "success_mean": float(succ.mean()), "success_sd": float(succ.std())}
+        out[name] = {
+            "seeds": len(rs),
+            "steps_mean": float(steps.mean()),
+            "steps_sd": float(steps.std()),
+            "success_mean": float(succ.mean()),
+            "success_sd": float(succ.std()),
+        }
     return out

@@ -76,8 +76,15 @@ def bootstrap_ci(
         return {"mean": mean, "lo": mean, "hi": mean, "n": len(arr)}
     rng = np.random.default_rng(seed)
     if BACKEND == "scipy":
-        res = _scipy_stats.bootstrap((arr,), np.mean, n_resamples=n_resamples, confidence_level=confidence,
-                                     method="percentile", vectorized=True, rng=rng)
+        res = _scipy_stats.bootstrap(
+            (arr,),
+            np.mean,
+            n_resamples=n_resamples,
+            confidence_level=confidence,
+            method="percentile",
+            vectorized=True,
+            rng=rng,
+        )
         lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
     else:  # pragma: no cover - exercised only without scipy
         means = arr[rng.integers(0, len(arr), size=(n_resamples, len(arr)))].mean(axis=1)

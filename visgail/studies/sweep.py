@@ -47,8 +47,12 @@ def _read(path: Path, fn: Callable, job: dict[str, Any]) -> dict | None:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
         return None  # missing or half-written by a killed process: recompute
-    ok = (isinstance(data, dict) and data.get("format") == FORMAT
-          and data.get("fn") == f"{fn.__module__}.{fn.__qualname__}" and data.get("job") == json.loads(json.dumps(job)))
+    ok = (
+        isinstance(data, dict)
+        and data.get("format") == FORMAT
+        and data.get("fn") == f"{fn.__module__}.{fn.__qualname__}"
+        and data.get("job") == json.loads(json.dumps(job))
+    )
     return data["result"] if ok else None
 
 
@@ -90,8 +94,9 @@ def run_sweep(
     paths = [cache / f"{job_key(fn, job)}.json" if cache is not None else None for job in jobs]
     results: list[dict | None] = [_read(p, fn, job) if p is not None else None for p, job in zip(paths, jobs)]
     todo = [i for i, r in enumerate(results) if r is None]
-    bar = tqdm(total=len(jobs), initial=len(jobs) - len(todo), desc=desc or fn.__name__, unit="run",
-               disable=not progress)
+    bar = tqdm(
+        total=len(jobs), initial=len(jobs) - len(todo), desc=desc or fn.__name__, unit="run", disable=not progress
+    )
 
     def done(i: int, result: dict) -> None:
         if not isinstance(result, dict):
@@ -108,8 +113,9 @@ def run_sweep(
             for i in todo:
                 done(i, fn(**jobs[i]))
         else:
-            pool = ProcessPoolExecutor(min(workers, len(todo)), mp_context=get_context("spawn"),
-                                       initializer=_init_worker)
+            pool = ProcessPoolExecutor(
+                min(workers, len(todo)), mp_context=get_context("spawn"), initializer=_init_worker
+            )
             try:
                 futures = {pool.submit(_call, fn, jobs[i]): i for i in todo}
                 for future in as_completed(futures):

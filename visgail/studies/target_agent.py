@@ -66,9 +66,15 @@ class TargetBudget:
     """Train on the 8 symmetric copies of every frame (``dihedral_augment``), DAgger's too."""
     bc: BCConfig = BCConfig(epochs=40, batch_size=64, lr=1e-3, lr_decay=1.0)
     """BC on the (augmented) demonstrations (cross-entropy / Gaussian NLL)."""
-    dagger: DAggerConfig = field(default_factory=lambda: DAggerConfig(
-        rounds=4, num_envs=50, n_steps=10, bc=BCConfig(epochs=8, batch_size=64, lr=1e-3, lr_decay=1.0),
-        eval_layouts=0))
+    dagger: DAggerConfig = field(
+        default_factory=lambda: DAggerConfig(
+            rounds=4,
+            num_envs=50,
+            n_steps=10,
+            bc=BCConfig(epochs=8, batch_size=64, lr=1e-3, lr_decay=1.0),
+            eval_layouts=0,
+        )
+    )
     """DAgger rounds on random layouts: ``rounds * num_envs * n_steps`` extra expert labels."""
     finetune: BCConfig | None = BCConfig(epochs=6, batch_size=64, lr=5e-4, lr_decay=0.5, lr_decay_every=1)
     """A last pass over DAgger's aggregate with a halving learning rate (``None``: none);
@@ -86,11 +92,16 @@ class TargetBudget:
 
 TARGET_BUDGETS: dict[str, TargetBudget] = {
     "full": TargetBudget(),
-    "quick": TargetBudget(n_demos=20, bc=BCConfig(epochs=3, batch_size=64, lr=1e-3, lr_decay=1.0), n_eval=20,
-                          dagger=DAggerConfig(rounds=1, num_envs=5, n_steps=5,
-                                              bc=BCConfig(epochs=1, batch_size=64, lr=1e-3), eval_layouts=0),
-                          finetune=BCConfig(epochs=1, batch_size=64, lr=5e-4, lr_decay=0.5, lr_decay_every=1),
-                          n_val=10),
+    "quick": TargetBudget(
+        n_demos=20,
+        bc=BCConfig(epochs=3, batch_size=64, lr=1e-3, lr_decay=1.0),
+        n_eval=20,
+        dagger=DAggerConfig(
+            rounds=1, num_envs=5, n_steps=5, bc=BCConfig(epochs=1, batch_size=64, lr=1e-3), eval_layouts=0
+        ),
+        finetune=BCConfig(epochs=1, batch_size=64, lr=5e-4, lr_decay=0.5, lr_decay_every=1),
+        n_val=10,
+    ),
 }
 
 
@@ -103,8 +114,13 @@ def load_target_policy(path: str | Path) -> Policy:
 
 
 def run_target_agent(
-    seed: int, *, action_type: str, budget: str | TargetBudget = "full", data_dir: str | None = None,
-    save_dir: str | Path | None = None, progress: bool = False,
+    seed: int,
+    *,
+    action_type: str,
+    budget: str | TargetBudget = "full",
+    data_dir: str | None = None,
+    save_dir: str | Path | None = None,
+    progress: bool = False,
 ) -> dict[str, Any]:
     """Keypoint encoder + BC on ``n_demos`` demonstrations (8x by the grid's symmetries)
     + DAgger + a fine-tune with a decaying learning rate, for one seed.
@@ -131,8 +147,9 @@ def run_target_agent(
     if b.eval_mode not in EVAL_MODES:
         raise ValueError(f"unknown TargetBudget.eval_mode {b.eval_mode!r}: choose one of {list(EVAL_MODES)}")
     t0 = time.process_time()
-    demos = expert_dataset(1, b.n_demos, obs_type="image", action_type=action_type, seed=seed,
-                           directory=data_dir, progress=progress)
+    demos = expert_dataset(
+        1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=progress
+    )
     torch.manual_seed(seed)
     policy = Policy(CellKeypointEncoder(b.keypoints), discrete=action_type == "discrete")
     data = dihedral_augment(demos) if b.augment else demos
@@ -145,11 +162,25 @@ def run_target_agent(
         out[f"{prefix}sampled"] = ev(torch_policy(policy, deterministic=False, seed=seed))
         out[f"{prefix}mode"] = ev(torch_policy(policy, deterministic=True))
 
-    out: dict[str, Any] = {"seed": seed, "action_type": action_type, "n_demos": b.n_demos,
-                           "n_demo_frames": len(demos.actions), "expert": ev(expert_policy(seed=seed))}
+    out: dict[str, Any] = {
+        "seed": seed,
+        "action_type": action_type,
+        "n_demos": b.n_demos,
+        "n_demo_frames": len(demos.actions),
+        "expert": ev(expert_policy(seed=seed)),
+    }
     both("bc_")
-    res = train_dagger(policy, data, b.dagger, game=1, obs_type="image", action_type=action_type, seed=seed,
-                       augment=dihedral_augment if b.augment else None, progress=progress)
+    res = train_dagger(
+        policy,
+        data,
+        b.dagger,
+        game=1,
+        obs_type="image",
+        action_type=action_type,
+        seed=seed,
+        augment=dihedral_augment if b.augment else None,
+        progress=progress,
+    )
     both("dagger_")
     first = EVAL_SEED + VAL_SEED_OFFSET + seed
     val = {}
