@@ -33,8 +33,8 @@
 # 5. **Multi-task.** One network for all 11 games; the target is >= 95% success on each.
 #
 # Every experiment is one library call per (variant, seed) (`visgail.studies.reward_ablation`,
-# `visgail.studies.coverage`, `visgail.studies.probes`, `visgail.studies.multitask`); `visgail.studies.sweep.run_sweep`
-# spreads the calls over `workers` processes and caches each finished one under
+# `visgail.studies.coverage`, `visgail.studies.probes`, `visgail.studies.target_agent`,
+# `visgail.studies.multitask`); `visgail.studies.sweep.run_sweep` spreads the calls over `workers` processes and caches each finished one under
 # `runs/06_beyond_the_dagger_problem/`, so an interrupted run resumes where it stopped
 # (delete that folder to recompute). Intervals are percentile bootstraps of the mean over
 # seeds (`visgail.studies.stats`); with 5 seeds read them as the spread of the seed mean, not as
@@ -408,7 +408,7 @@ plt.show()
 # plus DAgger rounds. A picture cannot say which goal a mission names in some games (Game 2's
 # order, the target cells of Games 6-8, Game 9's tile type, Game 11's half), nor which
 # waypoints were already passed, so the network also gets a task vector: the game's one-hot,
-# those mission fields, and the waypoints visited so far (`visgail.studies.multitask.task_features`).
+# those mission fields, and the waypoints visited so far (`visgail.learn.multitask.task_features`).
 # That input is part of the result.
 
 # %%

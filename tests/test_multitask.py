@@ -13,17 +13,16 @@ import torch
 import visgail
 from visgail.env.expert import find_world
 from visgail.learn.evaluate import evaluate, random_policy
-from visgail.studies.multitask import (
+from visgail.learn.multitask import (
     ALL_GAMES,
     TASK_DIM,
     MultiTaskConfig,
     MultiTaskPolicy,
-    evaluate_multitask,
     replay_dataset,
-    run_multitask,
     task_features,
     train_multitask,
 )
+from visgail.studies.multitask import evaluate_multitask, run_multitask
 
 
 def _world(game: int, n: int = 8, seed: int = 3):

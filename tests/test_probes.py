@@ -13,18 +13,8 @@ from visgail.env.constants import Obj
 from visgail.env.datasets import expert_dataset
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.nets import ManyHotEncoder
-from visgail.studies.probes import (
-    ALPHAS,
-    ProbeBudget,
-    cv_alphas,
-    encoder_features,
-    linear_probe,
-    probe_data,
-    probe_encoder,
-    probe_features,
-    probe_gail_run,
-    run_probes,
-)
+from visgail.studies.linear_probe import ALPHAS, cv_alphas, encoder_features, linear_probe, probe_data, probe_features
+from visgail.studies.probes import ProbeBudget, probe_encoder, probe_gail_run, run_probes
 
 
 def test_probe_data_hold_the_true_cells_and_split_by_layout():

@@ -22,6 +22,8 @@ from visgail import paths
 from visgail.atomic import atomic_write
 from visgail.env.constants import MAX_STEPS
 from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world
+from visgail.env.games import get_game
+from visgail.env.registry import GAMES
 
 FORMAT = "visgail-expert-dataset"
 VERSION = 1
@@ -98,8 +100,6 @@ def generate_dataset(
     progress: bool = False,
 ) -> ExpertDataset:
     """Roll out the noisy expert once in each of ``n_trajectories`` random layouts."""
-    from visgail import GAMES, get_game
-
     get_game(game)
     if isinstance(n_trajectories, bool) or not isinstance(n_trajectories, (int, np.integer)) or n_trajectories < 1:
         raise ValueError(f"n_trajectories must be a positive integer, got {n_trajectories!r}")

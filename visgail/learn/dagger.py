@@ -40,6 +40,7 @@ from tqdm.auto import tqdm
 from visgail.env.datasets import ExpertDataset
 from visgail.env.expert import find_world, heading_actions
 from visgail.env.games import Cell
+from visgail.env.registry import GAMES
 from visgail.learn.bc import BCConfig, train_bc
 from visgail.learn.evaluate import EVAL_SEED, evaluate, torch_policy
 
@@ -140,8 +141,6 @@ def collect_labelled(
     """Run the beta-mixture for ``n_steps`` in ``num_envs`` worlds (reset with ``seed``)
     and return every visited state with the expert's label: ``num_envs * n_steps`` rows,
     one trajectory per episode piece; ``template`` gives the meta."""
-    from visgail import GAMES
-
     env = gym.make_vec(
         GAMES[game],
         num_envs=num_envs,

@@ -27,6 +27,7 @@ from tqdm.auto import tqdm
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS
 from visgail.env.expert import DEFAULT_NOISE_STD, find_world, heading_actions
 from visgail.env.games import Cell
+from visgail.env.registry import GAMES
 
 EVAL_SEED: int = 1_000_000
 """Default seed of the first evaluation layout: far from the seeds that expert datasets
@@ -92,8 +93,6 @@ def evaluate(
     (layouts ``seed .. seed + n_layouts - 1``); ``goal_pos``, ``spawn_radius`` and
     ``max_steps`` are passed to the environment. Deterministic given ``seed`` and a
     deterministic (or seeded) policy."""
-    from visgail import GAMES
-
     if isinstance(n_layouts, bool) or not isinstance(n_layouts, (int, np.integer)) or n_layouts < 1:
         raise ValueError(f"n_layouts must be a positive integer, got {n_layouts!r}")
     if game not in GAMES:

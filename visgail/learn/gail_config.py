@@ -15,6 +15,7 @@ import torch
 
 from visgail.env.constants import MAX_STEPS
 from visgail.env.datasets import ExpertDataset
+from visgail.env.registry import GAMES
 from visgail.learn.absorbing import (
     AbsorbingFeatures,
 )
@@ -149,8 +150,6 @@ class GAILModels:
 
 def make_env(config: GAILConfig, num_envs: int | None = None):
     """The policy's batched env for ``config``."""
-    from visgail import GAMES
-
     return gym.make_vec(
         GAMES[config.game],
         num_envs=num_envs or config.num_envs,

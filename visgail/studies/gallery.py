@@ -26,10 +26,11 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-import visgail
 from visgail.atomic import atomic_write
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS, Obj
 from visgail.env.expert import DEFAULT_NOISE_STD, find_world
+from visgail.env.games import get_game
+from visgail.env.registry import GAMES
 
 PAPER_GAME1_EXPERT_STEPS: tuple[float, float] = (5.39, 1.87)
 """Mean and std of the expert's steps to the goal on random Game 1 layouts (Section 4.2)."""
@@ -57,10 +58,10 @@ def sample_game(game: int, *, seed: int, scale: int = 4) -> GameSample:
     """The layout that ``reset(seed=seed)`` draws for ``game``, rendered at ``scale``."""
     if isinstance(scale, bool) or not isinstance(scale, (int, np.integer)) or scale < 1:
         raise ValueError(f"scale must be a positive integer, got {scale!r}")
-    env = gym.make(visgail.GAMES[game], obs_type="manyhot", render_mode="rgb_array", render_scale=int(scale))
+    env = gym.make(GAMES[game], obs_type="manyhot", render_mode="rgb_array", render_scale=int(scale))
     try:
         state, info = env.reset(seed=seed)
-        g = visgail.get_game(game)
+        g = get_game(game)
         return GameSample(game, g.title, info["mission"], env.render(), state, g.objects)
     finally:
         env.close()
@@ -121,7 +122,7 @@ def episode_steps(
     )
     # the same layouts again, only to read their fewest-move counts
     env = gym.make_vec(
-        visgail.GAMES[game],
+        GAMES[game],
         num_envs=int(n_layouts),
         vectorization_mode="vector_entry_point",
         obs_type="manyhot",
@@ -167,7 +168,7 @@ def expert_table(
     layouts (same ``seed``) for every setting of one game."""
     return [
         evaluate_expert(n, n_layouts, action_type=a, noise_std=s, seed=seed)
-        for n in visgail.GAMES
+        for n in GAMES
         for a in action_types
         for s in noise_stds
     ]
