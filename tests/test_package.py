@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -40,22 +41,14 @@ def run(cmd: list[str], **kw) -> subprocess.CompletedProcess[str]:
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory) -> Path:
-    dist = tmp_path_factory.mktemp("dist")
-    run(
-        [
-            sys.executable,
-            "-m",
-            "pip",
-            "wheel",
-            "--no-deps",
-            "--no-build-isolation",
-            "-q",
-            "-w",
-            str(dist),
-            str(paths.ROOT),
-        ],
-        cwd=dist,
-    )
+    """A wheel built from a copy of what the package is made of (setuptools builds in the
+    source tree's ``build/``, so a build in the checkout could pick up stale files)."""
+    src, dist = tmp_path_factory.mktemp("src"), tmp_path_factory.mktemp("dist")
+    shutil.copytree(paths.ROOT / "visgail", src / "visgail", ignore=shutil.ignore_patterns("__pycache__"))
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(paths.ROOT / name, src / name)
+    pip = [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(dist)]
+    run([*pip, str(src)], cwd=dist)
     wheels = sorted(dist.glob("visgail-*.whl"))
     assert len(wheels) == 1, f"expected one visgail wheel, got {[w.name for w in wheels]}"
     return wheels[0]
