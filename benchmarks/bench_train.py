@@ -14,7 +14,7 @@ expert trajectories of Game 1, then times ``visgail.learn.gail.gail_iteration``:
 Each timed iteration is split into the phases ``gail_iteration`` times (``rollout_s``,
 ``critic_s``, ``reward_s``, ``policy_s``), the policy phase further into ``values``
 (the baseline's forward for GAE), ``trpo`` (``trpo_step``) and ``value_fit``
-(``value_step``), by wrapping those functions in ``visgail.learn.gail`` / ``visgail.learn.trpo_loop``
+(``value_step``), by wrapping those functions in ``visgail.learn.gail`` / ``visgail.learn.onpolicy``
 for the duration of the run; the wrappers record wall time, this process's CPU time and,
 in a second pass, FLOPs.
 
@@ -60,7 +60,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
 import visgail.learn.gail as gail_mod  # noqa: E402
-import visgail.learn.trpo_loop as loop_mod  # noqa: E402
+import visgail.learn.onpolicy as loop_mod  # noqa: E402
 from visgail.env.datasets import generate_dataset  # noqa: E402
 from visgail.learn.gail import GAILConfig, build_models, gail_iteration, make_env  # noqa: E402
 

@@ -5,8 +5,8 @@ import torch
 
 import visgail
 from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy
+from visgail.learn.onpolicy import make_sync_vec
 from visgail.learn.rollout import RolloutBatch, batch_values, collect_rollout, start_rollout
-from visgail.learn.trpo_loop import make_sync_vec
 
 MAX_STEPS = 12
 

@@ -14,8 +14,8 @@ from visgail.learn.natural_gradient import (
     trainable,
 )
 from visgail.learn.nets import FlatEncoder, ImageEncoder, Policy, ValueNet
+from visgail.learn.onpolicy import train_onpolicy
 from visgail.learn.trpo import TRPOConfig, gae, line_search, trpo_step, value_step
-from visgail.learn.trpo_loop import train_trpo
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 
@@ -225,7 +225,7 @@ def test_train_trpo_solves_cartpole():
     # CartPole needs a longer horizon than the grid games' 0.95; a faster baseline fit.
     config = TRPOConfig(gamma=0.99, value_lr=1e-3)
     start = time.perf_counter()
-    history = train_trpo(
+    history = train_onpolicy(
         "CartPole-v1", policy, value, config, iterations=20, n_steps=256, seed=0, num_envs=8, progress=False
     )
     wall = time.perf_counter() - start
@@ -241,7 +241,7 @@ def test_train_trpo_solves_cartpole():
 def test_train_trpo_names_iteration_of_non_finite_reward():
     policy, value = _cartpole_nets()
     with pytest.raises(FloatingPointError, match="iteration 0: rewards"):
-        train_trpo(
+        train_onpolicy(
             "CartPole-v1",
             policy,
             value,

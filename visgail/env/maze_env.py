@@ -258,6 +258,19 @@ class MazeVectorEnv(_WorldMixin, VectorEnv):
     def _missions(self) -> np.ndarray:
         return np.array(self.world.missions, dtype=object)
 
+    def state_dict(self) -> dict:
+        """The running worlds (``World.state_dict``): restoring it with ``load_state_dict``
+        continues every episode exactly where it was."""
+        return {"seeded": self._seeded, "world": self.world.state_dict()}
+
+    def load_state_dict(self, state: dict) -> None:
+        self.world.load_state_dict(state["world"])
+        self._seeded = bool(state["seeded"])
+
+    def observe(self) -> np.ndarray:
+        """The observations of the current states (what the last step or reset returned)."""
+        return self._observe()
+
     def render(self):
         """``(num_envs, 53, 53, 3)`` frames of the current states."""
         return self.world.images() if self.render_mode == "rgb_array" else None

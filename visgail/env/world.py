@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from visgail.env.constants import ACTION_DELTAS, GRID_SIZE, MAX_STEPS
+from visgail.env.constants import ACTION_DELTAS, GRID_SIZE, MAX_STEPS, Obj
 from visgail.env.games import Cell, Game, Layout
 from visgail.env.render import draw_agents, render_static
 
@@ -92,6 +92,46 @@ class World:
         if self._background is not None and len(index):
             self._background[index] = render_static(self.static[index], self.game.objects, scale=self.image_scale)
 
+    # -- snapshots -----------------------------------------------------------------
+    STATE_ARRAYS = ("static", "agent", "waypoints", "n_waypoints", "progress", "region", "steps")
+
+    def state_dict(self) -> dict:
+        """Everything that changes as the worlds run (the arrays, the layouts and missions,
+        each world's generator state), as numpy arrays and plain values (a checkpoint turns
+        the arrays into tensors: ``visgail.learn.checkpoint.arrays_to_tensors``): a run whose
+        episodes go on across iterations restores its worlds exactly with ``load_state_dict``."""
+        return {
+            "game": self.game.number,
+            "num_worlds": self.num_worlds,
+            **{name: getattr(self, name).copy() for name in self.STATE_ARRAYS},
+            "missions": list(self.missions),
+            "layouts": [None if lay is None else _layout_to_dict(lay) for lay in self.layouts],
+            "rngs": [rng.bit_generator.state for rng in self.rngs],
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what ``state_dict`` saved; ``ValueError`` if it is another game or size."""
+        if state.get("game") != self.game.number or state.get("num_worlds") != self.num_worlds:
+            raise ValueError(
+                f"world state is of game {state.get('game')} x {state.get('num_worlds')}, "
+                f"not game {self.game.number} x {self.num_worlds}"
+            )
+        for name in self.STATE_ARRAYS:
+            want = getattr(self, name)
+            value = np.asarray(state[name], dtype=want.dtype)
+            if value.shape != want.shape:
+                raise ValueError(f"world state {name} has shape {value.shape}, expected {want.shape}")
+            setattr(self, name, value.copy())
+        self.missions = list(state["missions"])
+        self.layouts = [None if d is None else _layout_from_dict(d) for d in state["layouts"]]
+        rngs = []
+        for s in state["rngs"]:
+            rng = np.random.Generator(getattr(np.random, s["bit_generator"])())
+            rng.bit_generator.state = s
+            rngs.append(rng)
+        self.rngs = rngs
+        self._background = None  # re-rendered from ``static`` on the next frame
+
     # -- dynamics ------------------------------------------------------------------
     def move(self, actions: np.ndarray) -> np.ndarray:
         """Apply one validated action per world; returns ``(B,)`` bool success.
@@ -146,3 +186,23 @@ class World:
         pending = self.progress < self.n_waypoints
         nxt = self.waypoints[rows, np.minimum(self.progress, self.waypoints.shape[1] - 1)].astype(np.float64)
         return np.where(pending[:, None], nxt, nearest)
+
+
+def _layout_to_dict(layout: Layout) -> dict:
+    return {
+        "objects": [(obj.name, int(x), int(y)) for obj, x, y in layout.objects],
+        "agent": [int(v) for v in layout.agent],
+        "waypoints": [[int(v) for v in wp] for wp in layout.waypoints],
+        "region": np.asarray(layout.region, dtype=bool).copy(),
+        "mission": layout.mission,
+    }
+
+
+def _layout_from_dict(d: dict) -> Layout:
+    return Layout(
+        objects=tuple((Obj[name], x, y) for name, x, y in d["objects"]),
+        agent=tuple(d["agent"]),
+        waypoints=tuple(tuple(wp) for wp in d["waypoints"]),
+        region=np.asarray(d["region"], dtype=bool).copy(),
+        mission=d["mission"],
+    )

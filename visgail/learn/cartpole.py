@@ -46,8 +46,9 @@ from tqdm.auto import trange
 from visgail.learn.adversarial import GANConfig, discriminator_optimizer
 from visgail.learn.gail import GAILConfig, GAILModels, gail_iteration
 from visgail.learn.nets import Discriminator, FlatEncoder, Policy, ValueNet
+from visgail.learn.onpolicy import make_sync_vec, value_optimizer_for
+from visgail.learn.ppo import ppo_optimizer
 from visgail.learn.trpo import TRPOConfig
-from visgail.learn.trpo_loop import make_sync_vec
 
 ENV_ID = "CartPole-v1"
 OBS_DIM = 4
@@ -186,8 +187,10 @@ def build_cartpole_models(config: GAILConfig, seed: int) -> GAILModels:
     policy = Policy(FlatEncoder(OBS_DIM), discrete=True, act_dim=N_ACTIONS)
     disc = Discriminator(FlatEncoder(OBS_DIM), discrete=True, act_dim=N_ACTIONS)
     value = ValueNet(FlatEncoder(OBS_DIM))
-    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr, fused=True)
-    return GAILModels(policy, value, disc, value_opt, discriminator_optimizer(disc.parameters(), config.disc_config))
+    value_opt = value_optimizer_for(value, config.optimizer_config)
+    policy_opt = ppo_optimizer(policy, config.ppo) if config.policy_optimizer == "ppo" else None
+    disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
+    return GAILModels(policy, value, disc, value_opt, disc_opt, policy_opt)
 
 
 def train_cartpole_gail(

@@ -146,6 +146,29 @@ def restore_rng(state: dict[str, Any], generators: dict[str, np.random.Generator
         g.bit_generator.state = state["numpy"][name]
 
 
+def arrays_to_tensors(value: Any) -> Any:
+    """``value`` with every numpy array inside dicts, lists and tuples made a tensor (a
+    copy), so that a state of numpy arrays (e.g. ``World.state_dict``) can be saved."""
+    if isinstance(value, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(value).copy())
+    if isinstance(value, dict):
+        return {k: arrays_to_tensors(v) for k, v in value.items()}
+    if type(value) in (list, tuple):
+        return type(value)(arrays_to_tensors(v) for v in value)
+    return value
+
+
+def tensors_to_arrays(value: Any) -> Any:
+    """The inverse of ``arrays_to_tensors``: every tensor made a numpy array."""
+    if isinstance(value, torch.Tensor):
+        return value.numpy().copy()
+    if isinstance(value, dict):
+        return {k: tensors_to_arrays(v) for k, v in value.items()}
+    if type(value) in (list, tuple):
+        return type(value)(tensors_to_arrays(v) for v in value)
+    return value
+
+
 # ---------------------------------------------------------------- saving and loading
 
 _ATOMS = (str, int, float, bool, type(None))

@@ -6,7 +6,8 @@ One iteration, in InfoGAIL's order (``wgail_info_0/models.py``):
 2. train the discriminator (GAN) or critic (WGAN) on expert vs policy pairs;
 3. score the rollout's pairs and turn the scores into rewards (``config.reward``; signs
    in ``visgail.learn.adversarial``);
-4. one TRPO step on those rewards and one value-baseline fit (``visgail.learn.trpo_loop``).
+4. one TRPO step (or PPO's minibatch epochs) on those rewards and one value-baseline fit
+   (``visgail.learn.onpolicy``).
 
 Two extensions beyond the paper, both off by default:
 
@@ -57,17 +58,19 @@ from visgail.learn.adversarial import (
 from visgail.learn.airl import airl_reward, expert_transitions, policy_transitions, train_airl
 from visgail.learn.checkpoint import (
     CheckpointError,
+    arrays_to_tensors,
     capture_rng,
     config_from_dict,
     config_to_dict,
     load_checkpoint,
     save_checkpoint,
+    tensors_to_arrays,
 )
 from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, build_policy, check_expert, make_env
 from visgail.learn.nets import Policy
-from visgail.learn.rollout import collect_rollout, start_rollout
+from visgail.learn.onpolicy import episode_metrics, update_from_batch
+from visgail.learn.rollout import RolloutState, collect_rollout, start_rollout
 from visgail.learn.trpo import check_finite
-from visgail.learn.trpo_loop import episode_metrics, update_from_batch
 
 
 def iteration_seed(seed: int, iteration: int, stream: int) -> int:
@@ -82,13 +85,30 @@ def _env_actions(actions: np.ndarray, discrete: bool) -> np.ndarray:
 def gail_iteration(
     models: GAILModels, venv, expert: ExpertDataset, config: GAILConfig, *, iteration: int, seed: int
 ) -> dict[str, float]:
-    """One GAIL iteration (module docstring), updating ``models`` in place; returns its
-    metrics. Raises ``FloatingPointError`` naming the iteration and quantity on NaN/Inf."""
+    """One GAIL iteration on fresh episodes (InfoGAIL's: every iteration resets ``venv``),
+    updating ``models`` in place; returns its metrics (``gail_step``)."""
+    state = start_rollout(venv, iteration_seed(seed, iteration, 2) % (2**31))
+    return gail_step(models, venv, state, expert, config, iteration=iteration, seed=seed)[0]
+
+
+def gail_step(
+    models: GAILModels,
+    venv,
+    state: RolloutState,
+    expert: ExpertDataset,
+    config: GAILConfig,
+    *,
+    iteration: int,
+    seed: int,
+) -> tuple[dict[str, float], RolloutState]:
+    """One GAIL iteration (module docstring) from ``state``, updating ``models`` in place;
+    returns its metrics and the rollout state to go on from (``config.rollout="episodes"``
+    carries it to the next iteration). Raises ``FloatingPointError`` naming the iteration
+    and quantity on NaN/Inf."""
     t0 = time.perf_counter()
     gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
     rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
-    state = start_rollout(venv, iteration_seed(seed, iteration, 2) % (2**31))
-    batch, _ = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
+    batch, next_state = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
     t1 = time.perf_counter()
     t, n = batch.num_steps, batch.num_envs
     extra: dict[str, float] = {}
@@ -106,9 +126,10 @@ def gail_iteration(
             models.value_opt,
             batch,
             rewards,
-            config.trpo,
+            config.optimizer_config,
             generator=gen,
             recompute_log_probs=config.shared_encoder,
+            policy_optimizer=models.policy_opt,
         )
         for key in ("kl", "entropy", "value_loss"):
             if key in policy_stats:
@@ -121,7 +142,7 @@ def gail_iteration(
     row |= policy_stats
     row |= extra
     row |= {"rollout_s": t1 - t0, "critic_s": t2 - t1, "reward_s": t3 - t2, "policy_s": t4 - t3, "time_s": t4 - t0}
-    return {k: _json_number(v) for k, v in row.items()}
+    return {k: _json_number(v) for k, v in row.items()}, next_state
 
 
 def _gan_rewards(
@@ -158,7 +179,7 @@ def _gan_rewards(
     scored_obs, scored_act = with_absorbing(obs[: t * n], act[: t * n], 1, discrete=discrete)
     r = discriminator_reward(models.disc, scored_obs, scored_act, config.reward_kind)
     r_abs = float(r[-1])
-    rewards = add_absorbing_bonus(r[:-1].reshape(t, n), batch, r_abs, config.trpo.gamma)
+    rewards = add_absorbing_bonus(r[:-1].reshape(t, n), batch, r_abs, config.gamma)
     extra = {
         "absorbing_expert": float(expert_absorbing_count(expert)),
         "absorbing_policy": float(policy_absorbing_count(batch)),
@@ -205,6 +226,22 @@ def _state_digest(state: dict | None) -> str | None:
     return h.hexdigest()
 
 
+def _rollout_state(venv, state: RolloutState) -> dict:
+    """The running episodes of a ``rollout="episodes"`` run, checkpoint-ready: the worlds
+    (``MazeVectorEnv.state_dict``) and each episode's return and length so far."""
+    return arrays_to_tensors(
+        {"env": venv.unwrapped.state_dict(), "returns": state.episode_returns, "lengths": state.episode_lengths}
+    )
+
+
+def _restore_rollout(venv, saved: dict) -> RolloutState:
+    """Put ``_rollout_state``'s worlds back into ``venv``; the state to go on from."""
+    saved = tensors_to_arrays(saved)
+    env = venv.unwrapped
+    env.load_state_dict(saved["env"])
+    return RolloutState(env.observe(), saved["returns"].astype(np.float64), saved["lengths"].astype(np.int64))
+
+
 def _write_metrics(path: Path, rows: list[dict]) -> None:
     with atomic_write(path, "w") as f:
         for row in rows:
@@ -244,6 +281,7 @@ def train_gail(
     identity = {"seed": seed, "expert": config_to_dict(expert.meta), "init_policy": _state_digest(init_policy)}
     rows: list[dict] = []
     start = 0
+    state: RolloutState | None = None  # the running episodes, with config.rollout == "episodes"
     if ckpt_path.exists():
         ckpt = load_checkpoint(ckpt_path, expect_kind="gail")
         try:  # through the dataclass, so that fields added since the checkpoint take their defaults
@@ -260,19 +298,26 @@ def train_gail(
         models.load(ckpt.state["models"])
         rows = list(ckpt.state["metrics"])
         start = int(ckpt.state["iteration"])
+        if config.rollout == "episodes":
+            state = _restore_rollout(venv, ckpt.state["rollout"])
     elif init_policy is not None:
         models.policy.load_state_dict(init_policy)
     _write_metrics(metrics_path, rows)
 
+    if config.rollout == "episodes" and state is None:
+        state = start_rollout(venv, iteration_seed(seed, 0, 2) % (2**31))
+
     def checkpoint(done: int) -> None:
-        state = {
+        saved = {
             "iteration": done,
             "models": models.state(),
             "metrics": rows,
             "identity": identity,
             "rng": capture_rng(),
         }
-        save_checkpoint(ckpt_path, kind="gail", state=state, config=config)
+        if state is not None:
+            saved["rollout"] = _rollout_state(venv, state)
+        save_checkpoint(ckpt_path, kind="gail", state=saved, config=config)
 
     end = config.iterations if stop_after is None else min(stop_after, config.iterations)
     bar = trange(
@@ -280,7 +325,10 @@ def train_gail(
     )
     try:
         for i in bar:
-            row = gail_iteration(models, venv, expert, config, iteration=i, seed=seed)
+            if state is None:
+                row = gail_iteration(models, venv, expert, config, iteration=i, seed=seed)
+            else:
+                row, state = gail_step(models, venv, state, expert, config, iteration=i, seed=seed)
             rows.append(row)
             with open(metrics_path, "a") as f:
                 f.write(json.dumps(row) + "\n")

@@ -27,9 +27,18 @@ from visgail.learn.adversarial import (
 )
 from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
 from visgail.learn.nets import Discriminator, Policy, ValueNet, make_encoder
+from visgail.learn.onpolicy import OptimizerConfig, value_optimizer_for
+from visgail.learn.ppo import PPOConfig, ppo_optimizer
 from visgail.learn.trpo import TRPOConfig
 
 DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan", "airl")
+POLICY_OPTIMIZERS: tuple[str, ...] = ("trpo", "ppo")
+ROLLOUTS: tuple[str, ...] = ("fresh", "episodes")
+MIN_EPISODE_ENVS: int = 16
+"""``rollout="episodes"`` rolls out at least this many layouts side by side..."""
+MIN_EPISODE_STEPS: int = 2048
+"""... and at least this many policy steps an iteration, so that an iteration sees whole
+episodes (the cap is 300 steps) and a learner that wanders off pays for it."""
 
 
 @dataclass(frozen=True)
@@ -68,6 +77,11 @@ class GAILConfig:
     """Layouts rolled out per iteration (InfoGAIL collects 10 paths)."""
     n_steps: int = 32
     """Steps per layout per iteration (ours: CPU budget; InfoGAIL runs paths to 300)."""
+    rollout: str = "fresh"
+    """``"fresh"``: every iteration resets its layouts (InfoGAIL collects fresh paths);
+    ``"episodes"``: episodes go on across iterations until success or the cap, so every
+    step of a long episode is paid for (beyond the paper; at least ``MIN_EPISODE_ENVS``
+    layouts and ``MIN_EPISODE_STEPS`` steps an iteration)."""
     max_steps: int = MAX_STEPS
     """Episode cap."""
     goal_pos: tuple[int, int] | None = None
@@ -78,8 +92,12 @@ class GAILConfig:
     """Initial log-std of the Gaussian policy."""
     learn_log_std: bool = True
     """Train the log-std (InfoGAIL instead fixes and schedules it)."""
+    policy_optimizer: str = "trpo"
+    """``"trpo"`` (the paper's, Section 3.3) or ``"ppo"`` (``visgail.learn.ppo``, beyond the paper)."""
     trpo: TRPOConfig = field(default_factory=lambda: TRPOConfig(fvp_subsample=0.1))
     """TRPO settings; Fisher products on a 10% subsample (openai/imitation ``optim.py``)."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO settings (used with ``policy_optimizer="ppo"``)."""
     wgan: WGANConfig = field(default_factory=WGANConfig)
     """The WGAN critic's settings (InfoGAIL)."""
     gan: GANConfig = field(default_factory=GANConfig)
@@ -90,6 +108,12 @@ class GAILConfig:
     """Iterations between checkpoints."""
 
     def __post_init__(self) -> None:
+        if self.policy_optimizer not in POLICY_OPTIMIZERS:
+            raise ValueError(
+                f"unknown policy_optimizer {self.policy_optimizer!r}: choose one of {list(POLICY_OPTIMIZERS)}"
+            )
+        if self.rollout not in ROLLOUTS:
+            raise ValueError(f"unknown rollout {self.rollout!r}: choose one of {list(ROLLOUTS)}")
         if self.discriminator not in DISCRIMINATORS:
             raise ValueError(f"unknown discriminator {self.discriminator!r}: choose one of {list(DISCRIMINATORS)}")
         if self.discriminator == "airl":
@@ -108,6 +132,13 @@ class GAILConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if self.rollout == "episodes" and (
+            self.num_envs < MIN_EPISODE_ENVS or self.num_envs * self.n_steps < MIN_EPISODE_STEPS
+        ):
+            raise ValueError(
+                f"rollout='episodes' needs num_envs >= {MIN_EPISODE_ENVS} and num_envs * n_steps >= "
+                f"{MIN_EPISODE_STEPS}, got num_envs={self.num_envs}, n_steps={self.n_steps}"
+            )
 
     @property
     def reward_kind(self) -> str:
@@ -117,28 +148,44 @@ class GAILConfig:
         return self.reward or (self.wgan.reward if self.discriminator == "wgan" else self.gan.reward)
 
     @property
+    def optimizer_config(self) -> OptimizerConfig:
+        """The settings of the policy optimiser in use (``trpo`` or ``ppo``)."""
+        return self.ppo if self.policy_optimizer == "ppo" else self.trpo
+
+    @property
+    def gamma(self) -> float:
+        """The discount of the policy optimiser in use (AIRL's shaping and DAC's absorbing
+        reward use it too)."""
+        return self.optimizer_config.gamma
+
+    @property
     def disc_config(self) -> WGANConfig | GANConfig | AIRLConfig:
         return {"wgan": self.wgan, "gan": self.gan, "airl": self.airl}[self.discriminator]
 
 
 @dataclass
 class GAILModels:
-    """The networks of a run and their optimizers (the policy's is TRPO, stateless)."""
+    """The networks of a run and their optimizers (``policy_opt``: PPO's Adam; None for
+    TRPO, which keeps no optimiser state)."""
 
     policy: Policy
     value: ValueNet
     disc: Discriminator | AIRLDiscriminator
     value_opt: torch.optim.Optimizer
     disc_opt: torch.optim.Optimizer
+    policy_opt: torch.optim.Optimizer | None = None
 
     def state(self) -> dict:
-        return {
+        state = {
             "policy": self.policy.state_dict(),
             "value": self.value.state_dict(),
             "disc": self.disc.state_dict(),
             "value_opt": self.value_opt.state_dict(),
             "disc_opt": self.disc_opt.state_dict(),
         }
+        if self.policy_opt is not None:
+            state["policy_opt"] = self.policy_opt.state_dict()
+        return state
 
     def load(self, state: dict) -> None:
         self.policy.load_state_dict(state["policy"])
@@ -146,6 +193,8 @@ class GAILModels:
         self.disc.load_state_dict(state["disc"])
         self.value_opt.load_state_dict(state["value_opt"])
         self.disc_opt.load_state_dict(state["disc_opt"])
+        if self.policy_opt is not None:
+            self.policy_opt.load_state_dict(state["policy_opt"])
 
 
 def make_env(config: GAILConfig, num_envs: int | None = None):
@@ -189,16 +238,17 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
     elif detach:
         disc_enc = AbsorbingFeatures(disc_enc, detach=True)  # no zero frames here: a plain detach
     if config.discriminator == "airl":
-        disc = AIRLDiscriminator(disc_enc, gamma=config.trpo.gamma)
+        disc = AIRLDiscriminator(disc_enc, gamma=config.gamma)
     else:
         disc = Discriminator(disc_enc, discrete=policy.discrete)
     value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
-    value_opt = torch.optim.Adam(value.parameters(), lr=config.trpo.value_lr, fused=True)
+    value_opt = value_optimizer_for(value, config.optimizer_config)
     if config.discriminator == "airl":
         disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)
     else:
         disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
-    return GAILModels(policy, value, disc, value_opt, disc_opt)
+    policy_opt = ppo_optimizer(policy, config.ppo) if config.policy_optimizer == "ppo" else None
+    return GAILModels(policy, value, disc, value_opt, disc_opt, policy_opt)
 
 
 def check_expert(config: GAILConfig, expert: ExpertDataset) -> None:

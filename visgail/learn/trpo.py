@@ -1,7 +1,7 @@
 """Trust Region Policy Optimization (Schulman et al. 2015) with GAE (Schulman et al. 2016).
 
 The paper trains its generator with InfoGAIL's TRPO (Section 3.3); these are the pieces,
-as small functions; ``visgail.learn.trpo_loop`` runs them in a short loop,
+as small functions; ``visgail.learn.onpolicy`` runs them in a short loop,
 
     rollout -> rewards -> values -> ``gae`` -> ``trpo_step`` -> ``value_step``
 

@@ -1,8 +1,10 @@
-"""TRPO's outer loop: ``rollout -> rewards -> values -> gae -> trpo_step -> value_step``.
+"""The on-policy loop: ``rollout -> rewards -> values -> gae -> policy and value update``.
 
-``update_from_batch`` is one iteration's update given a ``RolloutBatch`` and the rewards
-to optimise (GAIL passes a discriminator's); ``train_trpo`` runs it on environment
-rewards, e.g. on CartPole as a check that the TRPO pieces learn.
+The update is TRPO's (``trpo_step`` then ``value_step``, with a ``TRPOConfig``) or PPO's
+(``ppo_step``, with a ``PPOConfig``); both read the same rollouts and the same GAE
+estimates. ``update_from_batch`` is one iteration's update given a ``RolloutBatch`` and
+the rewards to optimise (GAIL passes a discriminator's); ``train_onpolicy`` runs it on
+environment rewards, e.g. on CartPole as a check that an optimiser learns.
 """
 
 from __future__ import annotations
@@ -17,9 +19,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from torch import nn
 from tqdm.auto import trange
 
+from visgail.learn.ppo import PPOConfig, ppo_optimizer, ppo_step
 from visgail.learn.rollout import RolloutBatch, batch_values, collect_rollout, start_rollout
 from visgail.learn.trpo import TRPOConfig, check_finite, gae, trpo_step, value_step
 
+OptimizerConfig = TRPOConfig | PPOConfig
+"""The policy optimiser, chosen by the config's type."""
 RewardFn = Callable[[RolloutBatch], np.ndarray]
 """Maps a batch to ``(T, N)`` rewards (larger is better) for the policy update."""
 
@@ -60,21 +65,28 @@ def update_from_batch(
     value_optimizer: torch.optim.Optimizer,
     batch: RolloutBatch,
     rewards: np.ndarray,
-    config: TRPOConfig,
+    config: OptimizerConfig,
     *,
     generator: torch.Generator | None = None,
     device: str | torch.device = "cpu",
     recompute_log_probs: bool = False,
+    policy_optimizer: torch.optim.Optimizer | None = None,
 ) -> dict[str, float]:
-    """GAE on ``rewards`` with the current ``value_net``, one ``trpo_step`` on the
-    batch's own log-probabilities (or, with ``recompute_log_probs``, the current
-    policy's: needed when a shared encoder moved since the rollout, as InfoGAIL does),
-    then one ``value_step`` towards the GAE returns (its loss before the fit from the
-    values GAE used, which are the value net's on the same frames).
+    """GAE on ``rewards`` with the current ``value_net``, then the policy and value update.
+
+    With a ``TRPOConfig``: one ``trpo_step`` on the batch's own log-probabilities (or, with
+    ``recompute_log_probs``, the current policy's: needed when a shared encoder moved since
+    the rollout, as InfoGAIL does), then one ``value_step`` towards the GAE returns (its
+    loss before the fit from the values GAE used, which are the value net's on the same
+    frames). With a ``PPOConfig``: one ``ppo_step`` with ``policy_optimizer`` (required),
+    its ratio's denominator again the rollout's or, with ``recompute_log_probs``, the
+    current policy's log-probabilities.
     Returns the merged stats of both steps plus ``mean_reward`` and ``mean_value``."""
     rewards = np.asarray(rewards, dtype=np.float64)
     if rewards.shape != batch.rewards.shape:
         raise ValueError(f"rewards must have the batch's shape {batch.rewards.shape}, got {rewards.shape}")
+    if not isinstance(config, OptimizerConfig):
+        raise TypeError(f"config must be a TRPOConfig or a PPOConfig, got {type(config).__name__}")
     check_finite("rewards", rewards)
     values, next_values = batch_values(value_net, batch, device=device)
     check_finite("values", values)
@@ -82,33 +94,56 @@ def update_from_batch(
     t, n = batch.num_steps, batch.num_envs
     obs = torch.as_tensor(batch.obs.reshape(t * n, *batch.obs.shape[2:]), device=device)
     actions = torch.as_tensor(batch.actions.reshape(t * n, *batch.actions.shape[2:]), device=device)
-    stats = trpo_step(
-        policy,
-        obs,
-        actions,
-        torch.as_tensor(adv.reshape(-1), device=device),
-        None if recompute_log_probs else torch.as_tensor(batch.log_probs.reshape(-1), device=device),
-        config,
-        generator=generator,
-    )
-    stats |= value_step(
-        value_net,
-        value_optimizer,
-        obs,
-        torch.as_tensor(ret.reshape(-1), device=device),
-        epochs=config.value_epochs,
-        batch_size=config.value_batch_size,
-        generator=generator,
-        values=torch.as_tensor(values.reshape(-1), device=device),
-    )
+    adv_t, ret_t = torch.as_tensor(adv.reshape(-1), device=device), torch.as_tensor(ret.reshape(-1), device=device)
+    values_t = torch.as_tensor(values.reshape(-1), device=device)
+    old_log_probs = None if recompute_log_probs else torch.as_tensor(batch.log_probs.reshape(-1), device=device)
+    if isinstance(config, PPOConfig):
+        if policy_optimizer is None:
+            raise ValueError("a PPOConfig needs policy_optimizer (visgail.learn.ppo.ppo_optimizer(policy, config))")
+        if old_log_probs is None:
+            with torch.no_grad():
+                old_log_probs = policy.log_prob(obs, actions)
+        stats = ppo_step(
+            policy,
+            value_net,
+            policy_optimizer,
+            value_optimizer,
+            obs,
+            actions,
+            old_log_probs,
+            adv_t,
+            ret_t,
+            values_t.float(),
+            config,
+            generator=generator,
+        )
+    else:
+        stats = trpo_step(policy, obs, actions, adv_t, old_log_probs, config, generator=generator)
+        stats |= value_step(
+            value_net,
+            value_optimizer,
+            obs,
+            ret_t,
+            epochs=config.value_epochs,
+            batch_size=config.value_batch_size,
+            generator=generator,
+            values=values_t,
+        )
     return stats | {"mean_reward": float(rewards.mean()), "mean_value": float(values.mean())}
 
 
-def train_trpo(
+def value_optimizer_for(value_net: nn.Module, config: OptimizerConfig) -> torch.optim.Optimizer:
+    """The value net's Adam: ``TRPOConfig.value_lr`` (fused), or PPO's ``ppo_optimizer``."""
+    if isinstance(config, PPOConfig):
+        return ppo_optimizer(value_net, config)
+    return torch.optim.Adam(value_net.parameters(), lr=config.value_lr, fused=True)
+
+
+def train_onpolicy(
     env: str | Callable[[], VectorEnv],
     policy: nn.Module,
     value_net: nn.Module,
-    config: TRPOConfig,
+    config: OptimizerConfig,
     *,
     iterations: int,
     n_steps: int,
@@ -118,8 +153,9 @@ def train_trpo(
     device: str | torch.device = "cpu",
     progress: bool = True,
 ) -> list[dict[str, float]]:
-    """Train ``policy`` (and its baseline ``value_net``) with TRPO for ``iterations``
-    iterations of ``n_steps`` steps in each of ``num_envs`` environments.
+    """Train ``policy`` (and its baseline ``value_net``) with TRPO or PPO (by ``config``'s
+    type) for ``iterations`` iterations of ``n_steps`` steps in each of ``num_envs``
+    environments; episodes run on across iterations.
 
     Args:
         env: a gymnasium id (built by ``make_sync_vec``) or a factory of a ``SAME_STEP``
@@ -136,19 +172,30 @@ def train_trpo(
         raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
     venv = make_sync_vec(env, num_envs) if isinstance(env, str) else env()
     generator = torch.Generator(device=device).manual_seed(seed)
-    optimizer = torch.optim.Adam(value_net.parameters(), lr=config.value_lr, fused=True)
+    if not isinstance(config, OptimizerConfig):
+        raise TypeError(f"config must be a TRPOConfig or a PPOConfig, got {type(config).__name__}")
+    optimizer = value_optimizer_for(value_net, config)
+    policy_optimizer = ppo_optimizer(policy, config) if isinstance(config, PPOConfig) else None
     history: list[dict[str, float]] = []
     steps = 0
     try:
         state = start_rollout(venv, seed)
-        bar = trange(iterations, desc="trpo", disable=not progress)
+        bar = trange(iterations, desc="ppo" if isinstance(config, PPOConfig) else "trpo", disable=not progress)
         for i in bar:
             start = time.perf_counter()
             batch, state = collect_rollout(policy, venv, n_steps, state=state, generator=generator, device=device)
             steps += batch.num_steps * batch.num_envs
             try:
                 stats = update_from_batch(
-                    policy, value_net, optimizer, batch, reward_fn(batch), config, generator=generator, device=device
+                    policy,
+                    value_net,
+                    optimizer,
+                    batch,
+                    reward_fn(batch),
+                    config,
+                    generator=generator,
+                    device=device,
+                    policy_optimizer=policy_optimizer,
                 )
             except FloatingPointError as err:
                 raise FloatingPointError(f"iteration {i}: {err}") from None
