@@ -39,6 +39,8 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
+from visgail.learn.regularizers import gradient_penalty
+
 REWARD_KINDS: tuple[str, ...] = ("neg_log_1m_d", "log_d", "infogail", "critic")
 """The reward forms ``reward`` accepts."""
 
@@ -63,6 +65,13 @@ class GANConfig:
     """Discriminator steps per GAIL iteration (baselines/gail ``d_step``)."""
     reward: str = "log_d"
     """Reward form: ``log D`` suits episodes that end on success (see module docstring)."""
+    grad_penalty: float = 0.0
+    """Weight of a gradient penalty (``visgail.learn.regularizers``; 0: none, the default)."""
+    penalty: str = "r1"
+    """Which penalty: ``"r1"`` (on expert pairs, zero-centred) or ``"gp"`` (WGAN-GP's)."""
+
+    def __post_init__(self) -> None:
+        _check_penalty(self, ("r1", "gp"))
 
 
 @dataclass(frozen=True)
@@ -85,6 +94,25 @@ class WGANConfig:
     """Critic steps per GAIL iteration after the warm-up (InfoGAIL ``d_iter`` 10)."""
     reward: str = "infogail"
     """Reward form: InfoGAIL's ``2 + 0.1 f`` (see module docstring for its bias)."""
+    grad_penalty: float = 0.0
+    """WGAN-GP (Gulrajani et al. 2017; their weight: 10): a gradient penalty in place of
+    the weight clipping, with Adam(betas (0, 0.9)) in place of RMSprop; 0 (the default):
+    InfoGAIL's clipped critic."""
+
+    def __post_init__(self) -> None:
+        _check_penalty(self, ("gp",))
+
+    @property
+    def penalty(self) -> str:
+        return "gp"
+
+
+def _check_penalty(config: GANConfig | WGANConfig, kinds: tuple[str, ...]) -> None:
+    name = type(config).__name__
+    if not (isinstance(config.grad_penalty, (int, float)) and config.grad_penalty >= 0):
+        raise ValueError(f"{name}.grad_penalty must be a number >= 0, got {config.grad_penalty!r}")
+    if config.penalty not in kinds:
+        raise ValueError(f"{name}.penalty {config.penalty!r}: choose one of {list(kinds)}")
 
 
 def critic_iterations(iteration: int, config: WGANConfig = WGANConfig()) -> int:
@@ -104,6 +132,8 @@ def discriminator_optimizer(params: Iterable[nn.Parameter], config: GANConfig | 
     temporary per parameter: on the paper's 2.4M-weight critic on one CPU core, 5.3 ms a
     step against 13.7 (RMSprop) and 3.4 against 18.1 (Adam)."""
     if isinstance(config, WGANConfig):
+        if config.grad_penalty > 0:  # WGAN-GP's optimiser
+            return torch.optim.Adam(params, lr=config.lr, betas=(0.0, 0.9), fused=True)
         return torch.optim.RMSprop(params, lr=config.lr, foreach=True)
     if isinstance(config, GANConfig):
         return torch.optim.Adam(params, lr=config.lr, betas=config.betas, fused=True)
@@ -157,6 +187,8 @@ def gan_step(
     rng: np.random.Generator,
     batch_size: int = GANConfig.batch_size,
     entropy_coef: float = GANConfig.entropy_coef,
+    grad_penalty: float = 0.0,
+    penalty: str = "r1",
 ) -> dict[str, float]:
     """One discriminator step on a minibatch of each set (rows drawn with ``rng``).
 
@@ -167,13 +199,15 @@ def gan_step(
     """
     e_obs, e_act = _minibatch(disc, expert_obs, expert_act, batch_size, rng)
     p_obs, p_act = _minibatch(disc, policy_obs, policy_act, batch_size, rng)
-    le, lp = disc(e_obs, e_act), disc(p_obs, p_act)
+    le, lp, pen = _scores(disc, e_obs, e_act, p_obs, p_act, grad_penalty, penalty, rng)
     bce = 0.5 * (
         F.binary_cross_entropy_with_logits(le, torch.ones_like(le))
         + F.binary_cross_entropy_with_logits(lp, torch.zeros_like(lp))
     )
     entropy = 0.5 * (bernoulli_entropy(le).mean() + bernoulli_entropy(lp).mean())
     loss = bce - entropy_coef * entropy
+    if pen is not None:  # R1's gamma / 2 (Mescheder et al.); WGAN-GP's weight as it is
+        loss = loss + (0.5 * grad_penalty if penalty == "r1" else grad_penalty) * pen
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     optimizer.step()
@@ -187,7 +221,7 @@ def gan_step(
         "acc_policy": acc_p,
         "d_expert": torch.sigmoid(le).mean().item(),
         "d_policy": torch.sigmoid(lp).mean().item(),
-    }
+    } | ({} if pen is None else {"penalty": pen.item()})
 
 
 @torch.no_grad()
@@ -215,6 +249,7 @@ def wgan_critic_step(
     batch_size: int = WGANConfig.batch_size,
     clip: float = WGANConfig.clip,
     clip_params: Iterable[torch.Tensor] | None = None,
+    grad_penalty: float = 0.0,
 ) -> dict[str, float]:
     """One critic step of Eq. 1, then weight clipping.
 
@@ -227,12 +262,14 @@ def wgan_critic_step(
     """
     e_obs, e_act = _minibatch(critic, expert_obs, expert_act, batch_size, rng)
     p_obs, p_act = _minibatch(critic, policy_obs, policy_act, batch_size, rng)
-    fe, fp = critic(e_obs, e_act), critic(p_obs, p_act)
+    fe, fp, pen = _scores(critic, e_obs, e_act, p_obs, p_act, grad_penalty, "gp", rng)
     loss = fp.mean() - fe.mean()
+    objective = loss if pen is None else loss + grad_penalty * pen
     optimizer.zero_grad(set_to_none=True)
-    loss.backward()
+    objective.backward()
     optimizer.step()
-    clip_weights(critic.parameters() if clip_params is None else clip_params, clip)
+    if pen is None:  # WGAN-GP replaces the clipping by its penalty
+        clip_weights(critic.parameters() if clip_params is None else clip_params, clip)
     acc_e, acc_p = wgan_accuracy(fe.detach(), fp.detach())
     return {
         "loss": loss.item(),
@@ -242,7 +279,16 @@ def wgan_critic_step(
         "acc": 0.5 * (acc_e + acc_p),
         "acc_expert": acc_e,
         "acc_policy": acc_p,
-    }
+    } | ({} if pen is None else {"penalty": pen.item()})
+
+
+def _scores(disc, e_obs, e_act, p_obs, p_act, weight: float, kind: str, rng: np.random.Generator):
+    """``(expert scores, policy scores, penalty or None)``; the penalty needs the head's
+    input features (``visgail.learn.regularizers``), so it is computed only when weighted."""
+    if not weight:
+        return disc(e_obs, e_act), disc(p_obs, p_act), None
+    z_e, z_p = disc.features(e_obs, e_act), disc.features(p_obs, p_act)
+    return disc.head(z_e), disc.head(z_p), gradient_penalty(disc.head, z_e, z_p, kind, rng)
 
 
 def train_discriminator(
@@ -263,8 +309,10 @@ def train_discriminator(
     if isinstance(config, WGANConfig):
         n, step = critic_iterations(iteration, config), wgan_critic_step
         options = {"clip": config.clip, "clip_params": None if clip_params is None else list(clip_params)}
+        options["grad_penalty"] = config.grad_penalty
     elif isinstance(config, GANConfig):
-        n, step, options = config.steps, gan_step, {"entropy_coef": config.entropy_coef}
+        n, step = config.steps, gan_step
+        options = {"entropy_coef": config.entropy_coef, "grad_penalty": config.grad_penalty, "penalty": config.penalty}
     else:
         raise TypeError(f"config must be a GANConfig or WGANConfig, got {type(config).__name__}")
     history = [

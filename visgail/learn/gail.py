@@ -119,6 +119,9 @@ def gail_step(
             disc_stats, rewards, extra = _gan_rewards(models, batch, expert, config, rng, iteration)
         t2 = time.perf_counter()
         check_finite("rewards", rewards)
+        if config.reward_norm == "std":
+            extra["reward_std"] = float(rewards.std())
+            rewards = rewards / (extra["reward_std"] + 1e-8)
         t3 = time.perf_counter()
         policy_stats = update_from_batch(
             models.policy,

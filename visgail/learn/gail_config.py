@@ -26,14 +26,16 @@ from visgail.learn.adversarial import (
     discriminator_optimizer,
 )
 from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
-from visgail.learn.nets import Discriminator, Policy, ValueNet, make_encoder
+from visgail.learn.nets import ENCODERS, Discriminator, Policy, ValueNet, make_encoder
 from visgail.learn.onpolicy import OptimizerConfig, value_optimizer_for
 from visgail.learn.ppo import PPOConfig, ppo_optimizer
+from visgail.learn.regularizers import spectral_norm
 from visgail.learn.trpo import TRPOConfig
 
 DISCRIMINATORS: tuple[str, ...] = ("wgan", "gan", "airl")
 POLICY_OPTIMIZERS: tuple[str, ...] = ("trpo", "ppo")
 ROLLOUTS: tuple[str, ...] = ("fresh", "episodes")
+REWARD_NORMS: tuple[str, ...] = ("none", "std")
 MIN_EPISODE_ENVS: int = 16
 """``rollout="episodes"`` rolls out at least this many layouts side by side..."""
 MIN_EPISODE_STEPS: int = 2048
@@ -54,6 +56,12 @@ class GAILConfig:
     """``"continuous"`` or ``"discrete"`` (Section 3.4)."""
     manyhot_layers: int = 1
     """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1."""
+    encoder: str = "paper"
+    """``"paper"`` (Section 3.2's CNN, or the many-hot encoder) or ``"keypoints"``
+    (``visgail.learn.keypoints.CellKeypointEncoder``, images only; beyond the paper), for
+    the policy, the discriminator and the value net alike."""
+    keypoints: int = 8
+    """Keypoint maps of ``encoder="keypoints"``."""
     discriminator: str = "wgan"
     """``"wgan"`` (InfoGAIL's critic, the paper's choice), ``"gan"`` (original GAIL) or
     ``"airl"`` (AIRL's ``f(s, s') - log pi`` discriminator, ``visgail.learn.airl``)."""
@@ -104,6 +112,11 @@ class GAILConfig:
     """The GAN discriminator's settings."""
     airl: AIRLConfig = field(default_factory=AIRLConfig)
     """The AIRL discriminator's settings."""
+    disc_spectral_norm: bool = False
+    """Spectral normalisation of the GAN/WGAN discriminator's head (``visgail.learn.regularizers``)."""
+    reward_norm: str = "none"
+    """``"none"``, or ``"std"``: divide each iteration's rewards by their standard deviation
+    (a scale only: the sign, and with it the survival or step-penalty bias, stays)."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
 
@@ -112,6 +125,13 @@ class GAILConfig:
             raise ValueError(
                 f"unknown policy_optimizer {self.policy_optimizer!r}: choose one of {list(POLICY_OPTIMIZERS)}"
             )
+        for name, allowed in (("encoder", ENCODERS), ("reward_norm", REWARD_NORMS)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"unknown {name} {getattr(self, name)!r}: choose one of {list(allowed)}")
+        if self.encoder == "keypoints" and self.obs_type != "image":
+            raise ValueError(f"encoder='keypoints' reads images: obs_type must be 'image', got {self.obs_type!r}")
+        if self.disc_spectral_norm and self.discriminator == "airl":
+            raise ValueError("disc_spectral_norm applies to discriminator 'gan' or 'wgan', not 'airl'")
         if self.rollout not in ROLLOUTS:
             raise ValueError(f"unknown rollout {self.rollout!r}: choose one of {list(ROLLOUTS)}")
         if self.discriminator not in DISCRIMINATORS:
@@ -211,9 +231,16 @@ def make_env(config: GAILConfig, num_envs: int | None = None):
     )
 
 
+def config_encoder(config: GAILConfig, obs_shape: tuple[int, ...]) -> torch.nn.Module:
+    """A fresh encoder of the kind ``config`` names (``visgail.learn.nets.make_encoder``)."""
+    return make_encoder(
+        config.obs_type, obs_shape, config.manyhot_layers, kind=config.encoder, keypoints=config.keypoints
+    )
+
+
 def build_policy(config: GAILConfig, obs_shape: tuple[int, ...], encoder: torch.nn.Module | None = None) -> Policy:
     """The generator of Section 3.2 on a fresh encoder (or ``encoder``)."""
-    enc = encoder or make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
+    enc = encoder or config_encoder(config, obs_shape)
     return Policy(
         enc,
         discrete=config.action_type == "discrete",
@@ -226,9 +253,7 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
     """Fresh networks, initialised from ``seed``."""
     torch.manual_seed(seed)
     policy = build_policy(config, obs_shape)
-    disc_enc = (
-        policy.encoder if config.shared_encoder else make_encoder(config.obs_type, obs_shape, config.manyhot_layers)
-    )
+    disc_enc = policy.encoder if config.shared_encoder else config_encoder(config, obs_shape)
     detach = config.shared_encoder and not config.disc_trains_encoder
     if config.absorbing:
         # DAC: s_abs reaches the critic as the zero representation, and a WGAN critic
@@ -241,7 +266,9 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
         disc = AIRLDiscriminator(disc_enc, gamma=config.gamma)
     else:
         disc = Discriminator(disc_enc, discrete=policy.discrete)
-    value = ValueNet(make_encoder(config.obs_type, obs_shape, config.manyhot_layers))
+        if config.disc_spectral_norm:
+            spectral_norm(disc.net)
+    value = ValueNet(config_encoder(config, obs_shape))
     value_opt = value_optimizer_for(value, config.optimizer_config)
     if config.discriminator == "airl":
         disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)

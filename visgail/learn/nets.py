@@ -30,6 +30,7 @@ from torch import nn
 from torch.distributions import Categorical, Distribution, Independent, Normal
 
 from visgail.env.constants import GRID_SIZE, IMAGE_SIZE
+from visgail.learn.keypoints import CellKeypointEncoder
 
 
 class _ToContiguous(torch.autograd.Function):
@@ -116,8 +117,22 @@ class FlatEncoder(nn.Module):
         return obs.float()
 
 
-def make_encoder(obs_type: str, obs_shape: tuple[int, ...], manyhot_layers: int = 1) -> nn.Module:
-    """The paper's encoder for an observation type: ``"image"`` or ``"manyhot"``."""
+ENCODERS: tuple[str, ...] = ("paper", "keypoints")
+"""``make_encoder`` kinds: the paper's networks, or the cell-keypoint encoder (images only)."""
+
+
+def make_encoder(
+    obs_type: str, obs_shape: tuple[int, ...], manyhot_layers: int = 1, *, kind: str = "paper", keypoints: int = 8
+) -> nn.Module:
+    """The encoder for an observation type (``"image"`` or ``"manyhot"``): the paper's
+    (``kind="paper"``), or ``visgail.learn.keypoints.CellKeypointEncoder`` with
+    ``keypoints`` maps (``kind="keypoints"``, images only; beyond the paper)."""
+    if kind not in ENCODERS:
+        raise ValueError(f"unknown encoder {kind!r}: choose one of {list(ENCODERS)}")
+    if kind == "keypoints":
+        if obs_type != "image":
+            raise ValueError(f"the keypoint encoder reads images, not obs_type {obs_type!r}")
+        return CellKeypointEncoder(keypoints)
     if obs_type == "image":
         return ImageEncoder(obs_shape[0])
     if obs_type == "manyhot":
@@ -197,12 +212,21 @@ class Discriminator(nn.Module):
             nn.Linear(128, 1),
         )
 
-    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    def features(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """``(B, out_dim + act_dim)``: the head's input, [representation, action] (a
+        discrete action one-hot): what a gradient penalty differentiates by."""
         if self.discrete:
             a = nn.functional.one_hot(actions.long(), self.act_dim).float()
         else:
             a = actions.float()
-        return self.net(torch.cat([self.encoder(obs), a], dim=1)).squeeze(-1)
+        return torch.cat([self.encoder(obs), a], dim=1)
+
+    def head(self, features: torch.Tensor) -> torch.Tensor:
+        """``(B,)`` scores of ``features`` rows."""
+        return self.net(features).squeeze(-1)
+
+    def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        return self.head(self.features(obs, actions))
 
 
 class ValueNet(nn.Module):
