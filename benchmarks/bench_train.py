@@ -58,6 +58,9 @@ from torch.utils.flop_counter import FlopCounterMode
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
+sys.path.insert(0, str(HERE))
+
+import keypoint_ppo  # noqa: E402 (beside this file)
 
 import visgail.learn.gail as gail_mod  # noqa: E402
 import visgail.learn.onpolicy as loop_mod  # noqa: E402
@@ -271,6 +274,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
+    p.add_argument(
+        "--only-keypoint-ppo",
+        action="store_true",
+        help="measure only the keypoint GAIL+PPO row (benchmarks/keypoint_ppo.py) and update its keys in --out",
+    )
     return p.parse_args(argv)
 
 
@@ -305,25 +313,43 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
     }
 
 
+def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
+    """``keypoint_ppo_steps_per_s`` (at the first thread count) and the rows behind it."""
+    rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed) for t in args.threads}
+    for r in rows.values():
+        print(keypoint_ppo.line(r), flush=True)
+    return {"keypoint_ppo_steps_per_s": rows[str(args.threads[0])]["steps_per_s"], "keypoint_ppo": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    if args.only_keypoint_ppo:
+        old = json.loads(args.out.read_text()) if args.out.is_file() else {}
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(json.dumps(old | keypoint_ppo_keys(args), indent=2) + "\n")
+        print(f"wrote {args.out}")
+        return 0
     expert = generate_dataset(1, args.expert_trajectories, obs_type="image", action_type="continuous", seed=args.seed)
     by_threads = {str(t): bench_threads(t, expert, args) for t in args.threads}
     main_result = by_threads[str(args.threads[0])]
-    result = main_result | {
-        "target_ratio": TARGET_RATIO,
-        "expert_frames": int(len(expert.observations)),
-        "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
-        "machine": {
-            "cpu": _cpu_model(),
-            "logical_cpus": os.cpu_count(),
-            "torch": torch.__version__,
-            "python": platform.python_version(),
-            "load_1min_end": os.getloadavg()[0],
-            "ld_preload": os.environ.get("LD_PRELOAD"),
-        },
-        "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",
-    }
+    result = (
+        main_result
+        | {
+            "target_ratio": TARGET_RATIO,
+            "expert_frames": int(len(expert.observations)),
+            "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
+            "machine": {
+                "cpu": _cpu_model(),
+                "logical_cpus": os.cpu_count(),
+                "torch": torch.__version__,
+                "python": platform.python_version(),
+                "load_1min_end": os.getloadavg()[0],
+                "ld_preload": os.environ.get("LD_PRELOAD"),
+            },
+            "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",
+        }
+        | keypoint_ppo_keys(args)
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=2) + "\n")
     for k, r in by_threads.items():

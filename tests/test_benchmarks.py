@@ -58,3 +58,6 @@ def test_bench_train_writes_its_json(tmp_path):
     assert data["iteration_s"] > 0 and data["floor_s"] > 0
     assert abs(data["ratio"] - data["iteration_s"] / data["floor_s"]) < 1e-6
     assert data["repeats"][0]["flop_pass_matches_timed_pass"] is True
+    row = data["keypoint_ppo"]["1"]
+    assert data["keypoint_ppo_steps_per_s"] == row["steps_per_s"] > 0
+    assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]

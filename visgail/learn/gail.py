@@ -67,9 +67,9 @@ from visgail.learn.checkpoint import (
     tensors_to_arrays,
 )
 from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, build_policy, check_expert, make_env
-from visgail.learn.nets import Policy
+from visgail.learn.nets import Policy, prepare_observations
 from visgail.learn.onpolicy import episode_metrics, update_from_batch
-from visgail.learn.rollout import RolloutState, collect_rollout, start_rollout
+from visgail.learn.rollout import RolloutBatch, RolloutState, collect_rollout, start_rollout
 from visgail.learn.trpo import check_finite
 
 
@@ -109,6 +109,8 @@ def gail_step(
     gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
     rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
     batch, next_state = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
+    if config.encoder == "keypoints":  # pool every frame once, not at every epoch's minibatch
+        batch, expert = prepared_batch(models.policy.encoder, batch), prepared_expert(models.policy.encoder, expert)
     t1 = time.perf_counter()
     t, n = batch.num_steps, batch.num_envs
     extra: dict[str, float] = {}
@@ -229,6 +231,26 @@ def _state_digest(state: dict | None) -> str | None:
     return h.hexdigest()
 
 
+def prepared_batch(encoder: torch.nn.Module, batch: RolloutBatch) -> RolloutBatch:
+    """``batch`` with its observations through ``encoder``'s parameter-free first step
+    (``visgail.learn.nets.prepare_observations``)."""
+    t, n = batch.num_steps, batch.num_envs
+    obs = prepare_observations(encoder, batch.obs.reshape(t * n, *batch.obs.shape[2:]))
+    return dataclasses.replace(
+        batch,
+        obs=obs.reshape(t, n, *obs.shape[1:]),
+        next_obs=prepare_observations(encoder, batch.next_obs),
+        final_obs=prepare_observations(encoder, batch.final_obs).reshape(-1, *obs.shape[1:]),
+    )
+
+
+def prepared_expert(encoder: torch.nn.Module, expert: ExpertDataset) -> ExpertDataset:
+    """``expert`` with prepared observations (once: prepared data pass through as they are)."""
+    if expert.observations.dtype != np.uint8:
+        return expert
+    return dataclasses.replace(expert, observations=prepare_observations(encoder, expert.observations))
+
+
 def _rollout_state(venv, state: RolloutState) -> dict:
     """The running episodes of a ``rollout="episodes"`` run, checkpoint-ready: the worlds
     (``MazeVectorEnv.state_dict``) and each episode's return and length so far."""
@@ -307,6 +329,8 @@ def train_gail(
         models.policy.load_state_dict(init_policy)
     _write_metrics(metrics_path, rows)
 
+    if config.encoder == "keypoints":
+        expert = prepared_expert(models.policy.encoder, expert)
     if config.rollout == "episodes" and state is None:
         state = start_rollout(venv, iteration_seed(seed, 0, 2) % (2**31))
 

@@ -22,6 +22,7 @@ priors the task has:
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from visgail.env.constants import GRID_SIZE
@@ -30,7 +31,7 @@ from visgail.env.constants import GRID_SIZE
 class CellKeypointEncoder(nn.Module):
     """``(B, H, W, 3)`` uint8 frames -> ``(B, 2 * keypoints)`` expected cell coordinates."""
 
-    def __init__(self, keypoints: int = 8, hidden: int = 32, grid: int = GRID_SIZE) -> None:
+    def __init__(self, keypoints: int = 8, hidden: int = 32, grid: int = GRID_SIZE, *, matmul: bool = False) -> None:
         super().__init__()
         if keypoints < 1 or hidden < 1:
             raise ValueError(f"keypoints and hidden must be >= 1, got {keypoints!r} and {hidden!r}")
@@ -40,12 +41,34 @@ class CellKeypointEncoder(nn.Module):
         self.register_buffer("grid_x", centres.repeat(grid))  # cell (x, y) at flat index y * grid + x
         self.register_buffer("grid_y", centres.repeat_interleave(grid))
         self.keypoints = keypoints
+        self.grid = grid
+        self.matmul = bool(matmul)
+        # matmul: the per-cell MLP as matrix products over the cells (the same function and
+        # weights; about 3x faster forward and backward at minibatch sizes on this CPU, last
+        # bits may round differently). Off by default: notebook 06's committed results were
+        # computed with the 1x1 convolutions; GAIL's encoder="keypoints" turns it on.
         self.out_dim = 2 * keypoints
+
+    def prepare(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(B, H, W, 3)`` uint8 frames -> ``(B, 3, grid, grid)`` float32 normalised cell
+        colours: the encoder's parameter-free first step. A learner that reads the same
+        frames many times (PPO's epochs, the discriminator's steps) prepares them once;
+        ``forward`` takes either form."""
+        x = (obs.float() - 128.0) / 128.0
+        return self.pool(x.permute(0, 3, 1, 2))
+
+    def is_prepared(self, obs: torch.Tensor) -> bool:
+        """Whether ``obs`` is ``prepare``'s output (float, ``(B, 3, grid, grid)``)."""
+        return obs.is_floating_point() and obs.dim() == 4 and tuple(obs.shape[1:]) == (3, self.grid, self.grid)
 
     def cell_logits(self, obs: torch.Tensor) -> torch.Tensor:
         """``(B, keypoints, grid * grid)`` per-cell scores before the softmax."""
-        x = (obs.float() - 128.0) / 128.0
-        return self.cell(self.pool(x.permute(0, 3, 1, 2))).flatten(2)
+        x = obs if self.is_prepared(obs) else self.prepare(obs)
+        if not self.matmul:
+            return self.cell(x).flatten(2)
+        first, last = self.cell[0], self.cell[2]
+        h = F.leaky_relu(F.linear(x.flatten(2).transpose(1, 2), first.weight.flatten(1), first.bias))
+        return F.linear(h, last.weight.flatten(1), last.bias).transpose(1, 2)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         p = self.cell_logits(obs).softmax(-1)

@@ -25,6 +25,7 @@ both losses update it (the paper's Fig. 2).
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 from torch.distributions import Categorical, Distribution, Independent, Normal
@@ -132,12 +133,31 @@ def make_encoder(
     if kind == "keypoints":
         if obs_type != "image":
             raise ValueError(f"the keypoint encoder reads images, not obs_type {obs_type!r}")
-        return CellKeypointEncoder(keypoints)
+        return CellKeypointEncoder(keypoints, matmul=True)
     if obs_type == "image":
         return ImageEncoder(obs_shape[0])
     if obs_type == "manyhot":
         return ManyHotEncoder(obs_shape[-1], layers=manyhot_layers)
     raise ValueError(f"unknown obs_type {obs_type!r}: choose 'image' or 'manyhot'")
+
+
+@torch.no_grad()
+def prepare_observations(encoder: nn.Module, obs: np.ndarray, *, batch_size: int = 4096) -> np.ndarray:
+    """``obs`` ``(N, *obs_shape)`` through ``encoder.prepare`` (its parameter-free first
+    step, e.g. ``CellKeypointEncoder``'s pooling) in chunks, as a numpy array; ``obs``
+    itself for an encoder without one. All-zero rows (DAC's absorbing state) stay zero."""
+    prepare = getattr(encoder, "prepare", None)
+    if prepare is None or len(obs) == 0:
+        return obs
+    out = np.concatenate(
+        [
+            prepare(torch.from_numpy(np.ascontiguousarray(obs[a : a + batch_size]))).numpy()
+            for a in range(0, len(obs), batch_size)
+        ]
+    )
+    zero = ~obs.reshape(len(obs), -1).any(1)
+    out[zero] = 0.0
+    return out
 
 
 def _trunk(in_dim: int, out_dim: int) -> nn.Sequential:

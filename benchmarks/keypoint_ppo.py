@@ -1,0 +1,87 @@
+"""The keypoint GAIL+PPO row of ``bench_train.py``: policy env-steps consumed per second
+by whole iterations (rollout, discriminator, rewards, policy and value updates).
+
+The configuration (``CONFIG``) is the one the adversarial-imitation-at-scale study is
+sized for: Game 1 images, discrete actions, the cell-keypoint encoder for policy,
+discriminator and value net, the GAN discriminator (``log D`` reward), PPO, and episodes
+carried across iterations over 64 layouts x 32 steps = 2048 policy steps an iteration.
+Target (issue 9): at least 10,000 steps/s on this 2-core machine.
+
+``measure(threads, repeats)`` builds the models, runs one untimed iteration (allocator
+and autograd warm-up), then times ``repeats`` iterations; the rate is the median
+iteration's. Each row also records the phase split ``gail_step`` reports and the
+1-minute load average, since other work on a shared machine slows every figure.
+"""
+
+from __future__ import annotations
+
+import os
+import statistics
+import time
+
+import torch
+
+from visgail.env.datasets import generate_dataset
+from visgail.learn.adversarial import GANConfig
+from visgail.learn.gail import GAILConfig, gail_step
+from visgail.learn.gail_config import build_models, make_env
+from visgail.learn.ppo import PPOConfig
+from visgail.learn.rollout import start_rollout
+
+TARGET_STEPS_PER_S = 10_000.0
+"""Issue 9's target for this row."""
+CONFIG = GAILConfig(
+    action_type="discrete",
+    encoder="keypoints",
+    discriminator="gan",
+    gan=GANConfig(batch_size=500, reward="log_d"),
+    policy_optimizer="ppo",
+    ppo=PPOConfig(epochs=4, minibatch_size=256),
+    rollout="episodes",
+    num_envs=64,
+    n_steps=32,
+)
+PHASES = ("rollout_s", "critic_s", "reward_s", "policy_s")
+
+
+def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectories: int = 100) -> dict:
+    """Time ``repeats`` whole iterations of ``CONFIG`` on ``threads`` torch threads."""
+    torch.set_num_threads(threads)
+    expert = generate_dataset(1, expert_trajectories, obs_type="image", action_type="discrete", seed=seed)
+    venv = make_env(CONFIG)
+    try:
+        models = build_models(CONFIG, venv.single_observation_space.shape, seed=seed)
+        state = start_rollout(venv, seed)
+        rows = []
+        for i in range(repeats + 1):
+            start = time.perf_counter()
+            row, state = gail_step(models, venv, state, expert, CONFIG, iteration=i, seed=seed)
+            row["wall_s"] = time.perf_counter() - start
+            row["load_1min"] = os.getloadavg()[0]
+            if i:  # iteration 0 warms up allocator and autograd
+                rows.append(row)
+    finally:
+        venv.close()
+    steps = CONFIG.num_envs * CONFIG.n_steps
+    wall = statistics.median(r["wall_s"] for r in rows)
+    return {
+        "steps_per_s": steps / wall,
+        "iteration_s": wall,
+        "steps_per_iteration": steps,
+        "torch_threads": threads,
+        "target_steps_per_s": TARGET_STEPS_PER_S,
+        "target_met": steps / wall >= TARGET_STEPS_PER_S,
+        "phases_s": {p: statistics.median(r[p] for r in rows) for p in PHASES},
+        "load_1min": [r["load_1min"] for r in rows],
+        "config": "benchmarks/keypoint_ppo.py: CONFIG",
+    }
+
+
+def line(r: dict) -> str:
+    phases = ", ".join(f"{k[:-2]} {v:.3f} s" for k, v in r["phases_s"].items())
+    verdict = "met" if r["target_met"] else "NOT met"
+    return (
+        f"keypoint GAIL+PPO, {r['torch_threads']} thread(s): {r['steps_per_s']:.0f} policy steps/s "
+        f"({r['iteration_s']:.3f} s per {r['steps_per_iteration']}-step iteration: {phases}); "
+        f"target {TARGET_STEPS_PER_S:.0f} {verdict}; load {max(r['load_1min']):.1f}"
+    )
