@@ -12,7 +12,11 @@ spec = importlib.util.spec_from_file_location("compare_results", paths.ROOT / "t
 compare_results = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(compare_results)
 
-OLD = {"a": {"mean": 1.5, "cpu_s": 3.0, "rows": [{"x": 1, "bc_cpu_s": 2.0}]}, "load": "visgail.gail.load(run_dir)"}
+OLD = {
+    "a": {"mean": 1.5, "cpu_s": 3.0, "rows": [{"x": 1, "bc_cpu_s": 2.0}]},
+    "timing_s": {"coverage": 212.6, "probes": 210.7},
+    "load": "visgail.gail.load(run_dir)",
+}
 
 
 def write(folder, doc):
@@ -24,10 +28,11 @@ def write(folder, doc):
 def test_equal_up_to_timings_and_module_renames(tmp_path, capsys):
     new = json.loads(json.dumps(OLD))
     new["a"]["cpu_s"], new["a"]["rows"][0]["bc_cpu_s"] = 9.0, 7.0
+    new["timing_s"]["coverage"] = 271.5  # under a timing key: not compared
     new["load"] = "visgail.learn.gail.load(run_dir)"
     assert compare_results.main([str(write(tmp_path / "o", OLD)), str(write(tmp_path / "n", new))]) == 0
     out = capsys.readouterr().out
-    assert "r.json: same; 1 module renames; 2 timings not compared" in out
+    assert "r.json: same; 1 module renames; 4 timings not compared" in out
 
 
 def test_a_changed_number_or_key_is_a_difference(tmp_path, capsys):

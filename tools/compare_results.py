@@ -3,9 +3,10 @@
     python tools/compare_results.py OLD_RESULTS_DIR NEW_RESULTS_DIR [--ignore-key REGEX]
 
 Every ``*.json`` of either folder is walked leaf by leaf; a leaf that differs is printed
-with its path. Leaves whose key matches ``--ignore-key`` (by default the measured
-timings: ``cpu_s``, ``*_cpu_s``, ``wall_s``, ``*_seconds``), which no code change can keep
-equal, are counted but not compared. Strings that differ only in a ``visgail.`` module
+with its path. Leaves with a key on their path that matches ``--ignore-key`` (by default
+the measured timings: ``cpu_s``, ``*_cpu_s``, ``wall_s``, ``timing_s``, ``*_seconds``, and
+everything under such a key), which no code change can keep equal, are counted but not
+compared. Strings that differ only in a ``visgail.`` module
 path are listed apart, as "module renames". Exit status: 0 when nothing else differs,
 1 otherwise, 2 on bad arguments.
 """
@@ -21,7 +22,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-TIMINGS = r"(^|_)(cpu_s|wall_s|seconds)$"
+TIMINGS = r"(^|_)(cpu_s|wall_s|timing_s|seconds)$"
 MODULE = re.compile(r"visgail(\.[a-z_]+)+")
 
 
@@ -48,8 +49,8 @@ def compare(old: dict, new: dict, ignore: re.Pattern) -> tuple[list[str], list[s
     a, b = dict(leaves(old)), dict(leaves(new))
     diffs, renames, ignored = [], [], 0
     for path in sorted(a.keys() | b.keys()):
-        key = re.sub(r"\[\d+\]$", "", path).rsplit(".", 1)[-1]
-        if ignore.search(key):
+        keys = re.sub(r"\[\d+\]", "", path).split(".")
+        if any(ignore.search(k) for k in keys):
             ignored += 1
             continue
         if path not in a or path not in b:
