@@ -1,0 +1,253 @@
+"""Adversarial imitation at real budgets (issue 9): one call per (variant, seed).
+
+The paper's setting: Game 1 on fully random layouts (Goal0 anywhere, the agent anywhere),
+``n_demos`` expert demonstrations recorded once, and no expert call after that. Every
+run uses the cell-keypoint encoder (``visgail.learn.keypoints``) for policy, discriminator
+and value net, PPO (or TRPO) as the policy optimiser and episodes carried across
+iterations (``GAILConfig.rollout="episodes"``), so that a learner pays for every step of a
+long episode. ``run_adversarial(variant, seed, ...)`` trains one ``VARIANTS`` entry from
+scratch or from a Behavioural-Cloning start (the target agent's BC recipe: the
+demonstrations and their 8 mirror images, ``visgail.learn.augment``) and returns its
+budget curve: success and steps to the goal on fresh layouts every ``eval_every``
+iterations, against policy env-steps, beside the discriminator's accuracy and the mean
+reward it paid (a reward that rises while success falls is a policy exploiting its
+discriminator). ``reward_field`` maps the learned reward over the grid of one layout.
+
+Evaluation as in notebook 05 (``visgail.learn.evaluate``): the first episode of each of
+``n_eval`` layouts from ``EVAL_SEED + seed``, sampled actions, a capped episode counts as
+300 steps; the expert (noise 0.1) on the same layouts is the reference.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from visgail.atomic import atomic_write
+from visgail.env.datasets import expert_dataset
+from visgail.env.expert import heading_actions
+from visgail.learn.adversarial import GANConfig, discriminator_reward
+from visgail.learn.augment import dihedral_augment
+from visgail.learn.bc import BCConfig, train_bc
+from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, torch_policy
+from visgail.learn.gail import GAILConfig, train_gail
+from visgail.learn.gail_config import GAILModels, build_policy
+from visgail.learn.nets import prepare_observations
+from visgail.learn.ppo import PPOConfig
+from visgail.studies.action_field import layout_with_agent_everywhere
+from visgail.studies.results import choose_budget, jsonable
+from visgail.studies.target_agent import TARGET_BUDGETS
+
+VARIANTS: dict[str, dict[str, Any]] = {
+    "infogail": {"discriminator": "wgan"},
+    "log_d": {"discriminator": "gan", "reward": "log_d"},
+    "neg_log_1m_d": {"discriminator": "gan", "reward": "neg_log_1m_d"},
+    "absorbing": {"discriminator": "gan", "reward": "log_d", "absorbing": True},
+    "airl": {"discriminator": "airl"},
+}
+"""``GAILConfig`` overrides per variant: InfoGAIL's critic and ``2 + 0.1 f``; the GAN
+discriminator with ``log D`` (never positive: favours ending episodes) or ``-log(1 - D)``
+(never negative: favours long ones); ``log D`` with DAC's absorbing states; AIRL."""
+STARTS: tuple[str, ...] = ("bc", "scratch")
+OPTIMIZERS: tuple[str, ...] = ("ppo", "trpo")
+ACTION_TYPES: tuple[str, ...] = ("discrete", "continuous")
+
+BASE = GAILConfig(
+    encoder="keypoints",
+    gan=GANConfig(batch_size=500),
+    policy_optimizer="ppo",
+    ppo=PPOConfig(epochs=4, minibatch_size=256),
+    rollout="episodes",
+    num_envs=64,
+    n_steps=32,
+    checkpoint_every=10**9,  # train_gail checkpoints where run_adversarial stops it
+)
+"""The shared settings (``benchmarks/keypoint_ppo.py`` times the same ones)."""
+
+
+@dataclass(frozen=True)
+class AdversarialBudget:
+    """Sizes of one run."""
+
+    n_demos: int = 100
+    """Expert demonstrations (the paper's 100)."""
+    iterations: int = 490
+    """GAIL iterations: ``490 x 2048`` = 1,003,520 policy env-steps."""
+    eval_every: int = 49
+    """Iterations between two points of the budget curve."""
+    n_eval_curve: int = 100
+    """Layouts per curve point."""
+    n_eval: int = 500
+    """Layouts of the final evaluation (and the BC start's, and the expert's)."""
+    bc: BCConfig = TARGET_BUDGETS["full"].bc
+    """The BC start (``"bc"`` starts), on the demonstrations and their 8 mirror images."""
+    num_envs: int = BASE.num_envs
+    """Layouts rolled out side by side."""
+    n_steps: int = BASE.n_steps
+    """Steps of each per iteration."""
+
+    def __post_init__(self) -> None:
+        for name in ("n_demos", "iterations", "eval_every", "n_eval_curve", "n_eval", "num_envs", "n_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"AdversarialBudget.{name} must be a positive integer, got {value!r}")
+
+
+BUDGETS: dict[str, AdversarialBudget] = {
+    "full": AdversarialBudget(),
+    "quick": AdversarialBudget(
+        n_demos=10,
+        iterations=2,
+        eval_every=1,
+        n_eval_curve=8,
+        n_eval=10,
+        bc=BCConfig(epochs=2, batch_size=64, lr=1e-3, lr_decay=1.0),
+        num_envs=16,
+        n_steps=128,
+    ),
+}
+
+
+def adversarial_config(variant: str, *, action_type: str, optimizer: str, budget: AdversarialBudget) -> GAILConfig:
+    """The ``GAILConfig`` of one run; ``ValueError`` naming the field for an unknown choice."""
+    for name, value, allowed in (
+        ("variant", variant, list(VARIANTS)),
+        ("action_type", action_type, list(ACTION_TYPES)),
+        ("optimizer", optimizer, list(OPTIMIZERS)),
+    ):
+        if value not in allowed:
+            raise ValueError(f"unknown {name} {value!r}: choose one of {allowed}")
+    return dataclasses.replace(
+        BASE,
+        **VARIANTS[variant],
+        action_type=action_type,
+        policy_optimizer=optimizer,
+        iterations=budget.iterations,
+        num_envs=budget.num_envs,
+        n_steps=budget.n_steps,
+    )
+
+
+def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) -> dict[str, torch.Tensor]:
+    """The BC start's weights: ``config``'s policy trained on ``demos`` and their mirrors."""
+    torch.manual_seed(seed)
+    policy = build_policy(config, demos.observations.shape[1:])
+    train_bc(policy, dihedral_augment(demos), budget.bc, seed=seed, progress=False)
+    return policy.state_dict()
+
+
+def _policy_eval(policy: torch.nn.Module, n: int, action_type: str, seed: int) -> dict[str, float | int]:
+    agent = torch_policy(policy, deterministic=False, seed=seed)
+    return evaluate(agent, 1, n, action_type=action_type, seed=EVAL_SEED + seed).to_dict()
+
+
+def _curve_point(models: GAILModels, rows: list[dict], since: int, n: int, action_type: str, seed: int) -> dict:
+    window = rows[since:]
+    mean = lambda key: float(np.mean([r[key] for r in window if r.get(key) is not None]))  # noqa: E731
+    return {
+        "iteration": len(rows),
+        "env_steps": int(rows[-1]["env_steps"]),
+        "eval": _policy_eval(models.policy, n, action_type, seed),
+        "disc_acc": mean("disc_acc"),
+        "mean_reward": mean("mean_reward"),
+        "train_success": mean("success_rate") if any(r.get("success_rate") is not None for r in window) else None,
+    }
+
+
+def run_adversarial(
+    variant: str,
+    seed: int,
+    *,
+    action_type: str = "discrete",
+    start: str = "bc",
+    optimizer: str = "ppo",
+    budget: str | AdversarialBudget = "full",
+    run_dir: str | Path | None = None,
+    data_dir: str | None = None,
+) -> dict[str, Any]:
+    """Train one variant for one seed and measure its budget curve (module docstring).
+
+    Every setting is checked before any work starts (``ValueError`` naming it). ``run_dir``
+    keeps the run's checkpoint and its curve so far (``curve.json``), so an interrupted
+    call resumes where it stopped (default: a temporary folder, removed after). Returns a
+    JSON-ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``;
+    ``expert`` and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts (``mean``, ``std``, ``success_rate``,
+    ``n``), ``curve`` (per point: ``iteration``, ``env_steps``, ``eval`` on
+    ``n_eval_curve`` layouts, the window's mean ``disc_acc``, ``mean_reward`` and
+    ``train_success``), ``final`` (the trained policy on the ``n_eval`` layouts),
+    ``ratio`` (final mean steps over the expert's), ``expert_queries`` (0: none after the
+    demonstrations), ``config`` and ``cpu_s``.
+    """
+    b = choose_budget(budget, BUDGETS)
+    if start not in STARTS:
+        raise ValueError(f"unknown start {start!r}: choose one of {list(STARTS)}")
+    config = adversarial_config(variant, action_type=action_type, optimizer=optimizer, budget=b)
+    t0 = time.process_time()
+    demos = expert_dataset(
+        1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
+    )
+    init = bc_start(demos, config, b, seed) if start == "bc" else None
+    out: dict[str, Any] = {
+        "variant": variant, "seed": seed, "action_type": action_type, "start": start, "optimizer": optimizer,
+        "expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, action_type=action_type,
+                           seed=EVAL_SEED + seed).to_dict(),
+        "bc_start": None, "expert_queries": 0, "config": dataclasses.asdict(config),
+    }  # fmt: skip
+    if init is not None:
+        policy = build_policy(config, demos.observations.shape[1:])
+        policy.load_state_dict(init)
+        out["bc_start"] = _policy_eval(policy, b.n_eval, action_type, seed)
+    with tempfile.TemporaryDirectory() as tmp:
+        folder = Path(run_dir) if run_dir is not None else Path(tmp)
+        curve_path = folder / "curve.json"  # the points so far: a rerun goes on from the last
+        curve = json.loads(curve_path.read_text()) if curve_path.is_file() else []
+        done = curve[-1]["iteration"] if curve else 0
+        models = None
+        while done < b.iterations:
+            done = min(done + b.eval_every, b.iterations)
+            models, rows = train_gail(config, demos, folder, seed=seed, init_policy=init, stop_after=done,
+                                      progress=False)  # fmt: skip
+            curve.append(_curve_point(models, rows, done - min(b.eval_every, done), b.n_eval_curve, action_type, seed))
+            with atomic_write(curve_path, "w") as f:
+                f.write(json.dumps(jsonable(curve), allow_nan=False))
+        if models is None:  # every point was there: the finished run's models
+            models, _ = train_gail(config, demos, folder, seed=seed, init_policy=init, progress=False)
+        out["final"] = _policy_eval(models.policy, b.n_eval, action_type, seed)
+        out["reward_field"] = reward_field(models, config, seed=seed)
+    out["curve"] = curve
+    out["ratio"] = out["final"]["mean"] / out["expert"]["mean"]
+    out["cpu_s"] = time.process_time() - t0
+    return jsonable(out)
+
+
+@torch.no_grad()
+def reward_field(models: GAILModels, config: GAILConfig, *, seed: int) -> dict[str, Any]:
+    """The reward the discriminator pays for the expert's (noise-free) action in each cell
+    of one layout (drawn from ``seed``; Goal0 anywhere): ``cells`` ``(100, 2)`` ``[x, y]``,
+    ``reward`` ``(100,)``, ``goal`` ``[x, y]``, ``reward_kind``. AIRL pays ``f`` here (its
+    ``- log pi`` term belongs to the policy, not to the cell)."""
+    world, obs = layout_with_agent_everywhere(
+        1, obs_type="image", continuous=config.action_type == "continuous", seed=seed, goal_pos=None
+    )
+    act = heading_actions(world, None, 0.0)  # (100,) int64 moves or (100, 2) float32 steps
+    prepared = prepare_observations(models.policy.encoder, obs)
+    if config.discriminator == "airl":
+        disc = models.disc
+        reward = disc.g(disc.encoder(torch.from_numpy(prepared))).squeeze(-1).numpy().astype(np.float64)
+    else:
+        reward = discriminator_reward(models.disc, prepared, act, config.reward_kind)
+    goal = next(((x, y) for o, x, y in world.layouts[0].objects if o.name == "GOAL0"), None)
+    return {
+        "cells": world.agent.astype(np.int64).tolist(),
+        "reward": np.asarray(reward, np.float64).tolist(),
+        "goal": None if goal is None else [int(v) for v in goal],
+        "reward_kind": config.reward_kind,
+    }
