@@ -176,15 +176,15 @@ def run_adversarial(
     """Train one variant for one seed and measure its budget curve (module docstring).
 
     Every setting is checked before any work starts (``ValueError`` naming it). ``run_dir``
-    keeps the run's checkpoint and its curve so far (``curve.json``), so an interrupted
-    call resumes where it stopped (default: a temporary folder, removed after). Returns a
-    JSON-ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``;
-    ``expert`` and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts (``mean``, ``std``, ``success_rate``,
-    ``n``), ``curve`` (per point: ``iteration``, ``env_steps``, ``eval`` on
-    ``n_eval_curve`` layouts, the window's mean ``disc_acc``, ``mean_reward`` and
-    ``train_success``), ``final`` (the trained policy on the ``n_eval`` layouts),
-    ``ratio`` (final mean steps over the expert's), ``expert_queries`` (0: none after the
-    demonstrations), ``config`` and ``cpu_s``.
+    keeps the run's checkpoint and its curve so far (``curve.json``), so an interrupted call
+    resumes where it stopped (default: a temporary folder, removed after). Returns a JSON-
+    ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``; ``expert``
+    and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts
+    (``mean``, ``std``, ``success_rate``, ``n``), ``curve`` (per point: ``iteration``,
+    ``env_steps``, ``eval`` on ``n_eval_curve`` layouts, the window's mean ``disc_acc``,
+    ``mean_reward`` and ``train_success``), ``final`` (the trained policy on the ``n_eval``
+    layouts), ``ratio`` (final mean steps over the expert's), ``expert_queries`` (0: none
+    after the demonstrations), ``config`` and ``cpu_s``.
     """
     b = choose_budget(budget, BUDGETS)
     if start not in STARTS:
