@@ -69,7 +69,7 @@ def test_penalised_discriminators_separate_separable_data(config):
     assert "penalty" in last and last["acc"] > 0.95
     assert last["loss"] < first["loss"]
     if isinstance(config, WGANConfig):  # no clipping: weights leave [-0.01, 0.01]
-        assert max(float(p.abs().max()) for p in disc.parameters()) > config.clip
+        assert max(p.detach().abs().max().item() for p in disc.parameters()) > config.clip
 
 
 @pytest.mark.parametrize(
