@@ -7,6 +7,10 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 export MPLBACKEND := Agg
 export PYTHONHASHSEED := 0
+# `make figures RAY_ADDRESS=host:port` sends the notebooks' sweeps to a Ray cluster
+ifdef RAY_ADDRESS
+export VISGAIL_RAY_ADDRESS := $(RAY_ADDRESS)
+endif
 
 .PHONY: venv test lint format strip figures notebooks report lab bench clean
 

@@ -109,3 +109,15 @@ def test_gail_with_ppo_reaches_the_experts_500():
     assert returns[0] < 50
     assert np.mean(returns[-3:]) >= 475 and evaluation.returns.mean() >= 475
     assert models.policy_opt is not None and "approx_kl" in rows[-1]
+
+
+def test_kl_of_a_nearly_deterministic_policy_stays_finite():
+    from torch.distributions import Categorical, kl_divergence
+
+    from visgail.learn.ppo import mean_kl
+
+    old, new = Categorical(logits=torch.tensor([[0.0, -50.0]])), Categorical(logits=torch.tensor([[0.0, -200.0]]))
+    assert math.isinf(float(kl_divergence(old, new)))  # torch's: new's probability underflowed to 0
+    assert float(mean_kl(old, new)) == pytest.approx(math.exp(-50) * 150, rel=1e-3)
+    a, b = Categorical(logits=torch.randn(6, 4)), Categorical(logits=torch.randn(6, 4))
+    assert float(mean_kl(a, b)) == pytest.approx(float(kl_divergence(a, b).mean()), rel=1e-5)

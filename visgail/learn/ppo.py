@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import torch
 from torch import nn
-from torch.distributions import kl_divergence
+from torch.distributions import Categorical, Distribution, kl_divergence
 
 from visgail.learn.natural_gradient import generator_device
 from visgail.learn.trpo import check_finite
@@ -98,6 +98,16 @@ def value_loss(values: torch.Tensor, old_values: torch.Tensor, returns: torch.Te
         return plain.mean()
     clipped = (old_values + (values - old_values).clamp(-clip, clip) - returns) ** 2
     return torch.max(plain, clipped).mean()
+
+
+def mean_kl(old: Distribution, new: Distribution) -> torch.Tensor:
+    """Mean ``KL(old || new)``. For categoricals it is summed from the normalised logits:
+    torch's ``kl_divergence`` returns inf where a probability of ``new`` underflows to 0
+    (a logit gap above about 88 in float32), which a nearly deterministic policy reaches
+    long before its log-probabilities stop being finite."""
+    if isinstance(old, Categorical) and isinstance(new, Categorical):
+        return (old.probs * (old.logits - new.logits)).sum(-1).mean()
+    return kl_divergence(old, new).mean()
 
 
 def _step(optimizer: torch.optim.Optimizer, loss: torch.Tensor, max_grad_norm: float) -> float:
@@ -184,7 +194,7 @@ def ppo_step(
     stats = {k: v / steps for k, v in sums.items()}
     with torch.no_grad():
         dist = policy(obs)
-        stats["kl"] = float(kl_divergence(old_dist, dist).mean())
+        stats["kl"] = float(mean_kl(old_dist, dist))
         stats["entropy"] = float(dist.entropy().mean())
         stats["value_loss_after"] = float(((value_net(obs) - returns) ** 2).mean())
     stats |= {"approx_kl": approx_kl, "epochs_run": float(epochs_run), "value_loss_before": before}

@@ -32,8 +32,10 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from visgail.atomic import atomic_write
+from visgail.studies.ray_executor import ray_map, resolve_address
 
 FORMAT = "visgail-sweep-result"
+EXECUTORS: tuple[str, ...] = ("local", "ray")
 
 
 def job_key(fn: Callable, job: dict[str, Any]) -> str:
@@ -80,11 +82,23 @@ def run_sweep(
     workers: int = 2,
     desc: str | None = None,
     progress: bool = True,
+    executor: str | None = None,
+    address: str | None = None,
+    connect_timeout: float = 30.0,
 ) -> list[dict]:
     """``[fn(**job) for job in jobs]``, computed on ``workers`` processes (1: in this
-    process) and cached per job in ``cache_dir`` (None: no cache)."""
+    process) and cached per job in ``cache_dir`` (None: no cache).
+
+    ``executor``: ``"local"`` (this machine's process pool) or ``"ray"`` (one Ray task a
+    job, ``visgail.studies.ray_executor``; ``workers`` is then the cluster's business);
+    None picks ``"ray"`` when ``address`` or ``$VISGAIL_RAY_ADDRESS`` names a head node,
+    else ``"local"``. Either way the results, and the cache files, are the same."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
+    if executor is None:
+        executor = "ray" if resolve_address(address) else "local"
+    if executor not in EXECUTORS:
+        raise ValueError(f"unknown executor {executor!r}: choose one of {list(EXECUTORS)}")
     jobs = [dict(job) for job in jobs]
     for job in jobs:
         json.dumps(job)  # fail early, naming nothing half-done, on arguments a cache cannot key
@@ -109,7 +123,10 @@ def run_sweep(
         bar.update(1)
 
     try:
-        if workers == 1 or len(todo) <= 1:
+        if executor == "ray" and todo:
+            ray_map(fn, [jobs[i] for i in todo], lambda k, result: done(todo[k], result), address=address,
+                    connect_timeout=connect_timeout)  # fmt: skip
+        elif workers == 1 or len(todo) <= 1:
             for i in todo:
                 done(i, fn(**jobs[i]))
         else:
