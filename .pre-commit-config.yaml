@@ -21,6 +21,6 @@ repos:
         files: ^notebooks/.*\.(ipynb|py)$
       - id: nbstripout
         name: nbstripout (no outputs or papermill records in committed notebooks)
-        entry: .venv/bin/nbstripout --extra-keys "metadata.papermill cell.metadata.papermill cell.metadata.execution"
+        entry: .venv/bin/nbstripout --keep-id --extra-keys "metadata.papermill cell.metadata.papermill cell.metadata.execution"
         language: system
         files: ^notebooks/.*\.ipynb$

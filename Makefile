@@ -49,7 +49,7 @@ format: $(STAMP)
 # records from the .ipynb (the twins hold no outputs). In this order, so no edit is lost.
 strip: $(STAMP)
 	$(VENV)/bin/jupytext --sync notebooks/*.ipynb
-	$(VENV)/bin/nbstripout --extra-keys "metadata.papermill cell.metadata.papermill cell.metadata.execution" notebooks/*.ipynb
+	$(VENV)/bin/nbstripout --keep-id --extra-keys "metadata.papermill cell.metadata.papermill cell.metadata.execution" notebooks/*.ipynb
 
 # Two notebooks at a time (each runs torch on one thread), then the report.
 figures: $(STAMP)

@@ -83,6 +83,12 @@ def twin_problems(path: Path) -> list[str]:
 def strip(*notebooks: Path) -> None:
     """Strip outputs the way the README says (``make strip`` runs the same nbstripout)."""
     subprocess.run(
-        [str(Path(sys.executable).with_name("nbstripout")), "--extra-keys", STRIP_KEYS, *map(str, notebooks)],
+        [
+            str(Path(sys.executable).with_name("nbstripout")),
+            "--keep-id",
+            "--extra-keys",
+            STRIP_KEYS,
+            *map(str, notebooks),
+        ],
         check=True,
     )

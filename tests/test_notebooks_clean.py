@@ -55,3 +55,6 @@ def test_outputs_are_caught_and_stripped(tmp_path):
     assert len(clean_problems(path)) == 2
     strip(path)
     assert clean_problems(path) == []
+    stripped = json.loads(path.read_text())
+    # the cell ids stay (nbstripout --keep-id), so a stripped notebook diffs only where it was edited
+    assert [c["id"] for c in stripped["cells"]] == [c["id"] for c in json.loads(NOTEBOOKS[0].read_text())["cells"]]
