@@ -46,8 +46,7 @@ from tqdm.auto import trange
 from visgail.learn.adversarial import GANConfig, discriminator_optimizer
 from visgail.learn.gail import GAILConfig, GAILModels, gail_iteration
 from visgail.learn.nets import Discriminator, FlatEncoder, Policy, ValueNet
-from visgail.learn.onpolicy import make_sync_vec, value_optimizer_for
-from visgail.learn.ppo import ppo_optimizer
+from visgail.learn.onpolicy import make_sync_vec, policy_optimizer_for, value_optimizer_for
 from visgail.learn.trpo import TRPOConfig
 
 ENV_ID = "CartPole-v1"
@@ -188,7 +187,7 @@ def build_cartpole_models(config: GAILConfig, seed: int) -> GAILModels:
     disc = Discriminator(FlatEncoder(OBS_DIM), discrete=True, act_dim=N_ACTIONS)
     value = ValueNet(FlatEncoder(OBS_DIM))
     value_opt = value_optimizer_for(value, config.optimizer_config)
-    policy_opt = ppo_optimizer(policy, config.ppo) if config.policy_optimizer == "ppo" else None
+    policy_opt = policy_optimizer_for(policy, config.optimizer_config)
     disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
     return GAILModels(policy, value, disc, value_opt, disc_opt, policy_opt)
 

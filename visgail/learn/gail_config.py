@@ -27,8 +27,8 @@ from visgail.learn.adversarial import (
 )
 from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
 from visgail.learn.nets import ENCODERS, Discriminator, Policy, ValueNet, make_encoder
-from visgail.learn.onpolicy import OptimizerConfig, value_optimizer_for
-from visgail.learn.ppo import PPOConfig, ppo_optimizer
+from visgail.learn.onpolicy import OptimizerConfig, policy_optimizer_for, value_optimizer_for
+from visgail.learn.ppo import PPOConfig
 from visgail.learn.regularizers import spectral_norm
 from visgail.learn.trpo import TRPOConfig
 
@@ -274,7 +274,7 @@ def build_models(config: GAILConfig, obs_shape: tuple[int, ...], *, seed: int) -
         disc_opt = torch.optim.Adam(disc.parameters(), lr=config.airl.lr)
     else:
         disc_opt = discriminator_optimizer(disc.parameters(), config.disc_config)
-    policy_opt = ppo_optimizer(policy, config.ppo) if config.policy_optimizer == "ppo" else None
+    policy_opt = policy_optimizer_for(policy, config.optimizer_config)
     return GAILModels(policy, value, disc, value_opt, disc_opt, policy_opt)
 
 

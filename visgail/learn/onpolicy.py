@@ -132,6 +132,11 @@ def update_from_batch(
     return stats | {"mean_reward": float(rewards.mean()), "mean_value": float(values.mean())}
 
 
+def policy_optimizer_for(policy: nn.Module, config: OptimizerConfig) -> torch.optim.Optimizer | None:
+    """PPO's Adam over ``policy`` (``ppo_optimizer``), or None for TRPO, which keeps no state."""
+    return ppo_optimizer(policy, config) if isinstance(config, PPOConfig) else None
+
+
 def value_optimizer_for(value_net: nn.Module, config: OptimizerConfig) -> torch.optim.Optimizer:
     """The value net's Adam: ``TRPOConfig.value_lr`` (fused), or PPO's ``ppo_optimizer``."""
     if isinstance(config, PPOConfig):
@@ -175,7 +180,7 @@ def train_onpolicy(
     if not isinstance(config, OptimizerConfig):
         raise TypeError(f"config must be a TRPOConfig or a PPOConfig, got {type(config).__name__}")
     optimizer = value_optimizer_for(value_net, config)
-    policy_optimizer = ppo_optimizer(policy, config) if isinstance(config, PPOConfig) else None
+    policy_optimizer = policy_optimizer_for(policy, config)
     history: list[dict[str, float]] = []
     steps = 0
     try:

@@ -136,12 +136,12 @@ def adversarial_config(variant: str, *, action_type: str, optimizer: str, budget
     )
 
 
-def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) -> dict[str, torch.Tensor]:
-    """The BC start's weights: ``config``'s policy trained on ``demos`` and their mirrors."""
+def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) -> torch.nn.Module:
+    """The BC start: ``config``'s policy trained on ``demos`` and their 8 mirror images."""
     torch.manual_seed(seed)
     policy = build_policy(config, demos.observations.shape[1:])
     train_bc(policy, dihedral_augment(demos), budget.bc, seed=seed, progress=False)
-    return policy.state_dict()
+    return policy
 
 
 def _policy_eval(policy: torch.nn.Module, n: int, action_type: str, seed: int) -> dict[str, float | int]:
@@ -194,17 +194,16 @@ def run_adversarial(
     demos = expert_dataset(
         1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
     )
-    init = bc_start(demos, config, b, seed) if start == "bc" else None
+    bc_policy = bc_start(demos, config, b, seed) if start == "bc" else None
+    init = None if bc_policy is None else bc_policy.state_dict()
     out: dict[str, Any] = {
         "variant": variant, "seed": seed, "action_type": action_type, "start": start, "optimizer": optimizer,
         "expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, action_type=action_type,
                            seed=EVAL_SEED + seed).to_dict(),
         "bc_start": None, "expert_queries": 0, "config": dataclasses.asdict(config),
     }  # fmt: skip
-    if init is not None:
-        policy = build_policy(config, demos.observations.shape[1:])
-        policy.load_state_dict(init)
-        out["bc_start"] = _policy_eval(policy, b.n_eval, action_type, seed)
+    if bc_policy is not None:
+        out["bc_start"] = _policy_eval(bc_policy, b.n_eval, action_type, seed)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(run_dir) if run_dir is not None else Path(tmp)
         curve_path = folder / "curve.json"  # the points so far: a rerun goes on from the last
