@@ -2,14 +2,17 @@
 
 One iteration, in InfoGAIL's order (``wgail_info_0/models.py``):
 
-1. roll out the policy in ``num_envs`` fresh layouts for ``n_steps`` steps each;
+1. roll out the policy for ``n_steps`` steps in each of ``num_envs`` layouts: fresh ones
+   (InfoGAIL's), or with ``rollout="episodes"`` the episodes still running from the last one;
 2. train the discriminator (GAN) or critic (WGAN) on expert vs policy pairs;
 3. score the rollout's pairs and turn the scores into rewards (``config.reward``; signs
    in ``visgail.learn.adversarial``);
 4. one TRPO step (or PPO's minibatch epochs) on those rewards and one value-baseline fit
    (``visgail.learn.onpolicy``).
 
-Two extensions beyond the paper, both off by default:
+Beyond the paper, all off by default: PPO (``policy_optimizer``), carried episodes
+(``rollout``), the keypoint encoder (``encoder``), discriminator regularisers and reward
+scaling (``visgail.learn.gail_config``), and:
 
 - ``absorbing=True`` (DAC, Kostrikov et al. 2019; ``visgail.learn.absorbing``): the expert set
   gets one all-zero absorbing sample per successful trajectory and the policy set one
