@@ -16,10 +16,10 @@ endif
 
 # The notebooks, one per paper section, in dependency order. `make -j2 figures` runs
 # independent ones side by side; a notebook that needs another's output depends on it.
-# 06 (beyond the paper) comes first: it is the longest, and runs its seeds on two worker
-# processes while the paper's notebooks take turns in the other make slot.
-NOTEBOOKS := 06_beyond_the_dagger_problem 01_environment_rendering 02_manyhot_baseline \
-	03_image_model_training 04_generalization_quiver 05_step_count_comparison
+# 06 and 07 (beyond the paper) come first: they are the longest, and each runs its seeds on
+# two worker processes, while the paper's notebooks take turns in a slot as one frees.
+NOTEBOOKS := 06_beyond_the_dagger_problem 07_adversarial_imitation_at_scale 01_environment_rendering \
+	02_manyhot_baseline 03_image_model_training 04_generalization_quiver 05_step_count_comparison
 NB_TARGETS := $(NOTEBOOKS:%=nb-%)
 
 venv: $(STAMP)

@@ -79,3 +79,27 @@ def assert_valid_png(path: Path, *, min_width: int, min_height: int, min_bytes: 
         pixels = np.asarray(im.convert("RGB"))
     assert width >= min_width and height >= min_height, f"{path} is only {width}x{height}"
     assert len(np.unique(pixels[::4, ::4].reshape(-1, 3), axis=0)) > 8, f"{path} is blank"
+
+
+def quick_run(name: str, figures: tuple[str, ...], out: Path, timeout: int = 600) -> tuple:
+    """Run ``name`` in quick mode (seed 0, 2 workers) into ``out`` and return ``(executed
+    notebook, out, the committed outputs as they were before, the results JSON)``: the
+    fixture of the sweep notebooks' tests."""
+    import json
+
+    before = committed_outputs(figures, f"{name}.json")
+    nb = run_notebook(name, {"quick": True, "seed": 0, "output_dir": str(out), "workers": 2}, timeout=timeout)
+    return nb, out, before, json.loads((Path(out) / "results" / f"{name}.json").read_text())
+
+
+def rerun_from_cache(name: str, out: Path, min_files: int) -> dict:
+    """Run the quick notebook again into ``out`` and check that it recomputed nothing: at
+    least ``min_files`` sweep cache files, none rewritten. Returns the new results JSON."""
+    import json
+
+    cache = Path(out) / "runs" / name / "sweeps"
+    stamps = {p: p.stat().st_mtime_ns for p in cache.rglob("*.json")}
+    assert len(stamps) >= min_files
+    run_notebook(name, {"quick": True, "seed": 0, "output_dir": str(out), "workers": 2}, timeout=300)
+    assert {p: p.stat().st_mtime_ns for p in cache.rglob("*.json")} == stamps
+    return json.loads((Path(out) / "results" / f"{name}.json").read_text())

@@ -34,6 +34,24 @@ def test_other_variants_run_from_scratch(variant, tmp_path):
     assert r["bc_start"] is None and len(r["curve"]) == 2 and r["final"]["n"] == BUDGETS["quick"].n_eval
 
 
+def test_the_many_hot_yardstick_runs_on_the_many_hot_world(tmp_path):
+    r = run_adversarial("log_d", 0, obs="manyhot", budget="quick", data_dir=str(tmp_path))
+    assert r["obs"] == "manyhot" and r["config"]["obs_type"] == "manyhot" and r["config"]["encoder"] == "paper"
+    assert r["final"]["n"] == BUDGETS["quick"].n_eval and len(r["reward_field"]["reward"]) == 100
+
+
+def test_the_discriminator_has_its_own_encoder_except_in_the_shared_variant():
+    from visgail.env.constants import IMAGE_SIZE
+    from visgail.learn.gail_config import build_models
+    from visgail.studies.adversarial import adversarial_config
+
+    for variant, shared in (("log_d", False), ("log_d+shared", True)):
+        config = adversarial_config(variant, action_type="discrete", optimizer="ppo", budget=BUDGETS["quick"])
+        models = build_models(config, (IMAGE_SIZE, IMAGE_SIZE, 3), seed=0)
+        assert config.shared_encoder is shared
+        assert (models.disc.encoder is models.policy.encoder) is shared
+
+
 @pytest.mark.parametrize(
     "kwargs,match",
     [
@@ -41,6 +59,7 @@ def test_other_variants_run_from_scratch(variant, tmp_path):
         ({"start": "dagger"}, "unknown start 'dagger': choose one of \\['bc', 'scratch'\\]"),
         ({"optimizer": "sac"}, "unknown optimizer 'sac': choose one of \\['ppo', 'trpo'\\]"),
         ({"action_type": "joystick"}, "unknown action_type 'joystick'"),
+        ({"obs": "pixels"}, "unknown obs 'pixels': choose one of \\['image', 'manyhot'\\]"),
         ({"budget": "huge"}, "unknown budget 'huge'"),
     ],
 )

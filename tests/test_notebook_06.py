@@ -5,10 +5,8 @@ full-run outputs alone."""
 
 from __future__ import annotations
 
-import json
-
 import pytest
-from notebook_runner import assert_valid_png, committed_outputs, run_notebook
+from notebook_runner import assert_valid_png, committed_outputs, quick_run, rerun_from_cache
 
 NAME = "06_beyond_the_dagger_problem"
 FIGURES = (
@@ -25,11 +23,7 @@ SECTIONS = ("reward_bias", "coverage", "probes", "target", "multitask")
 
 @pytest.fixture(scope="module")
 def run06(tmp_path_factory):
-    out = tmp_path_factory.mktemp("nb06")
-    before = committed_outputs(FIGURES, f"{NAME}.json")
-    nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out), "workers": 2}, timeout=600)
-    res = json.loads((out / "results" / f"{NAME}.json").read_text())
-    return nb, out, before, res
+    return quick_run(NAME, FIGURES, tmp_path_factory.mktemp("nb06"))
 
 
 @pytest.mark.notebook
@@ -73,12 +67,6 @@ def test_expert_beats_random_in_the_coverage_reference(run06):
 def test_a_rerun_resumes_from_the_sweep_cache(run06):
     """Every sweep's results are cached per (variant, seed): a second run recomputes
     nothing (no cache file is rewritten) and gives the same numbers."""
-    out = run06[1]
-    cache = out / "runs" / NAME / "sweeps"
-    stamps = {p: p.stat().st_mtime_ns for p in cache.rglob("*.json")}
-    assert len(stamps) >= 30
-    run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out), "workers": 2}, timeout=300)
-    again = json.loads((out / "results" / f"{NAME}.json").read_text())
+    again = rerun_from_cache(NAME, run06[1], min_files=30)
     for key in (*SECTIONS, "targets"):
         assert again[key] == run06[3][key], key
-    assert {p: p.stat().st_mtime_ns for p in cache.rglob("*.json")} == stamps

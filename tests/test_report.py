@@ -67,7 +67,7 @@ def line(text: str, start: str) -> str:
 def test_without_results_every_section_is_not_yet_run(tmp_path):
     text = report(tmp_path, {})
     summary = text.split("## 3.1")[0]
-    assert summary.count("| not yet run |") == 6
+    assert summary.count("| not yet run |") == 7
     assert "| 4.1 | Many-hot input (Figs. 3-4) | not yet run |" in summary
     assert "run `python tools/run_notebook.py 02_manyhot_baseline`" in text
 

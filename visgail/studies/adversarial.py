@@ -52,16 +52,27 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "neg_log_1m_d": {"discriminator": "gan", "reward": "neg_log_1m_d"},
     "absorbing": {"discriminator": "gan", "reward": "log_d", "absorbing": True},
     "airl": {"discriminator": "airl"},
+    "log_d+shared": {"discriminator": "gan", "reward": "log_d", "shared_encoder": True},
 }
 """``GAILConfig`` overrides per variant: InfoGAIL's critic and ``2 + 0.1 f``; the GAN
 discriminator with ``log D`` (never positive: favours ending episodes) or ``-log(1 - D)``
-(never negative: favours long ones); ``log D`` with DAC's absorbing states; AIRL."""
+(never negative: favours long ones); ``log D`` with DAC's absorbing states; AIRL; and
+``log D`` with the paper's shared encoder (Fig. 2: the discriminator's loss trains the
+policy's encoder too), where every other variant gives the discriminator its own."""
 STARTS: tuple[str, ...] = ("bc", "scratch")
 OPTIMIZERS: tuple[str, ...] = ("ppo", "trpo")
 ACTION_TYPES: tuple[str, ...] = ("discrete", "continuous")
+OBS_TYPES: dict[str, dict[str, Any]] = {
+    "image": {"obs_type": "image", "encoder": "keypoints"},
+    "manyhot": {"obs_type": "manyhot", "encoder": "paper", "manyhot_layers": 2},
+}
+"""Inputs: the frame through the cell-keypoint encoder (the main setting), or the many-hot
+world through the paper's many-hot network (notebook 02's, two layers): the yardstick of
+the standard-library setting, a learner that is told where everything is."""
 
 BASE = GAILConfig(
     encoder="keypoints",
+    shared_encoder=False,
     gan=GANConfig(batch_size=500),
     policy_optimizer="ppo",
     ppo=PPOConfig(epochs=4, minibatch_size=256),
@@ -70,7 +81,10 @@ BASE = GAILConfig(
     n_steps=32,
     checkpoint_every=10**9,  # train_gail checkpoints where run_adversarial stops it
 )
-"""The shared settings (``benchmarks/keypoint_ppo.py`` times the same ones)."""
+"""The shared settings (``benchmarks/keypoint_ppo.py`` times the same ones). The
+discriminator has its own encoder (``shared_encoder=False``, as HumanCompatibleAI/imitation's
+reward nets do): with the paper's shared one, its loss moves the policy's input features
+outside PPO's trust region, and BC starts collapse (notebook 07 measures both)."""
 
 
 @dataclass(frozen=True)
@@ -79,9 +93,10 @@ class AdversarialBudget:
 
     n_demos: int = 100
     """Expert demonstrations (the paper's 100)."""
-    iterations: int = 490
-    """GAIL iterations: ``490 x 2048`` = 1,003,520 policy env-steps."""
-    eval_every: int = 49
+    iterations: int = 196
+    """GAIL iterations: ``196 x 2048`` = 401,408 policy env-steps (issue 9 asks for 1M; 18 runs
+    of 1M do not fit notebook 07's 45 minutes on two cores, see the notebook)."""
+    eval_every: int = 28
     """Iterations between two points of the budget curve."""
     n_eval_curve: int = 100
     """Layouts per curve point."""
@@ -116,18 +131,22 @@ BUDGETS: dict[str, AdversarialBudget] = {
 }
 
 
-def adversarial_config(variant: str, *, action_type: str, optimizer: str, budget: AdversarialBudget) -> GAILConfig:
+def adversarial_config(
+    variant: str, *, action_type: str, optimizer: str, budget: AdversarialBudget, obs: str = "image"
+) -> GAILConfig:
     """The ``GAILConfig`` of one run; ``ValueError`` naming the field for an unknown choice."""
     for name, value, allowed in (
         ("variant", variant, list(VARIANTS)),
         ("action_type", action_type, list(ACTION_TYPES)),
         ("optimizer", optimizer, list(OPTIMIZERS)),
+        ("obs", obs, list(OBS_TYPES)),
     ):
         if value not in allowed:
             raise ValueError(f"unknown {name} {value!r}: choose one of {allowed}")
     return dataclasses.replace(
         BASE,
         **VARIANTS[variant],
+        **OBS_TYPES[obs],
         action_type=action_type,
         policy_optimizer=optimizer,
         iterations=budget.iterations,
@@ -144,18 +163,20 @@ def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) ->
     return policy
 
 
-def _policy_eval(policy: torch.nn.Module, n: int, action_type: str, seed: int) -> dict[str, float | int]:
+def _policy_eval(policy: torch.nn.Module, n: int, config: GAILConfig, seed: int) -> dict[str, float | int]:
     agent = torch_policy(policy, deterministic=False, seed=seed)
-    return evaluate(agent, 1, n, action_type=action_type, seed=EVAL_SEED + seed).to_dict()
+    return evaluate(
+        agent, 1, n, obs_type=config.obs_type, action_type=config.action_type, seed=EVAL_SEED + seed
+    ).to_dict()
 
 
-def _curve_point(models: GAILModels, rows: list[dict], since: int, n: int, action_type: str, seed: int) -> dict:
+def _curve_point(models: GAILModels, rows: list[dict], since: int, n: int, config: GAILConfig, seed: int) -> dict:
     window = rows[since:]
     mean = lambda key: float(np.mean([r[key] for r in window if r.get(key) is not None]))  # noqa: E731
     return {
         "iteration": len(rows),
         "env_steps": int(rows[-1]["env_steps"]),
-        "eval": _policy_eval(models.policy, n, action_type, seed),
+        "eval": _policy_eval(models.policy, n, config, seed),
         "disc_acc": mean("disc_acc"),
         "mean_reward": mean("mean_reward"),
         "train_success": mean("success_rate") if any(r.get("success_rate") is not None for r in window) else None,
@@ -170,6 +191,7 @@ def run_adversarial(
     start: str = "bc",
     optimizer: str = "ppo",
     budget: str | AdversarialBudget = "full",
+    obs: str = "image",
     run_dir: str | Path | None = None,
     data_dir: str | None = None,
 ) -> dict[str, Any]:
@@ -189,21 +211,22 @@ def run_adversarial(
     b = choose_budget(budget, BUDGETS)
     if start not in STARTS:
         raise ValueError(f"unknown start {start!r}: choose one of {list(STARTS)}")
-    config = adversarial_config(variant, action_type=action_type, optimizer=optimizer, budget=b)
+    config = adversarial_config(variant, action_type=action_type, optimizer=optimizer, budget=b, obs=obs)
     t0 = time.process_time()
     demos = expert_dataset(
-        1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
+        1, b.n_demos, obs_type=config.obs_type, action_type=action_type, seed=seed, directory=data_dir, progress=False
     )
     bc_policy = bc_start(demos, config, b, seed) if start == "bc" else None
     init = None if bc_policy is None else bc_policy.state_dict()
     out: dict[str, Any] = {
         "variant": variant, "seed": seed, "action_type": action_type, "start": start, "optimizer": optimizer,
+        "obs": obs,
         "expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, action_type=action_type,
                            seed=EVAL_SEED + seed).to_dict(),
         "bc_start": None, "expert_queries": 0, "config": dataclasses.asdict(config),
     }  # fmt: skip
     if bc_policy is not None:
-        out["bc_start"] = _policy_eval(bc_policy, b.n_eval, action_type, seed)
+        out["bc_start"] = _policy_eval(bc_policy, b.n_eval, config, seed)
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(run_dir) if run_dir is not None else Path(tmp)
         curve_path = folder / "curve.json"  # the points so far: a rerun goes on from the last
@@ -214,12 +237,12 @@ def run_adversarial(
             done = min(done + b.eval_every, b.iterations)
             models, rows = train_gail(config, demos, folder, seed=seed, init_policy=init, stop_after=done,
                                       progress=False)  # fmt: skip
-            curve.append(_curve_point(models, rows, done - min(b.eval_every, done), b.n_eval_curve, action_type, seed))
+            curve.append(_curve_point(models, rows, done - min(b.eval_every, done), b.n_eval_curve, config, seed))
             with atomic_write(curve_path, "w") as f:
                 f.write(json.dumps(jsonable(curve), allow_nan=False))
         if models is None:  # every point was there: the finished run's models
             models, _ = train_gail(config, demos, folder, seed=seed, init_policy=init, progress=False)
-        out["final"] = _policy_eval(models.policy, b.n_eval, action_type, seed)
+        out["final"] = _policy_eval(models.policy, b.n_eval, config, seed)
         out["reward_field"] = reward_field(models, config, seed=seed)
     out["curve"] = curve
     out["ratio"] = out["final"]["mean"] / out["expert"]["mean"]
@@ -234,7 +257,7 @@ def reward_field(models: GAILModels, config: GAILConfig, *, seed: int) -> dict[s
     ``reward`` ``(100,)``, ``goal`` ``[x, y]``, ``reward_kind``. AIRL pays ``f`` here (its
     ``- log pi`` term belongs to the policy, not to the cell)."""
     world, obs = layout_with_agent_everywhere(
-        1, obs_type="image", continuous=config.action_type == "continuous", seed=seed, goal_pos=None
+        1, obs_type=config.obs_type, continuous=config.action_type == "continuous", seed=seed, goal_pos=None
     )
     act = heading_actions(world, None, 0.0)  # (100,) int64 moves or (100, 2) float32 steps
     prepared = prepare_observations(models.policy.encoder, obs)

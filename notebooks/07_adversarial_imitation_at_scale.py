@@ -1,0 +1,432 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.6
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 07 · Adversarial imitation at real budgets, without expert queries
+#
+# Notebook 06 measured the GAIL family at 2,560 policy steps a run: too few for any episode to
+# end inside an iteration, so it could not tell a failing method from an unfinished one. Its
+# expert-level agent also asked the expert for about 2,000 DAgger labels, which GAIL's setting
+# does not allow. Here every learner sees the paper's setting only: Game 1 on fully random
+# layouts (Goal0 anywhere, the agent anywhere), **100 expert demonstrations recorded once, and
+# no expert call after that**, trained for **401,408 policy env-steps** a run (196 iterations;
+# why not the 1,000,000 the issue asks for: below).
+#
+# What every run shares (`visgail.studies.adversarial.BASE`, beyond the paper where marked):
+#
+# - the cell-keypoint encoder (`visgail.learn.keypoints`) for policy, value net and
+#   discriminator, cheap enough for millions of steps;
+# - PPO (`visgail.learn.ppo`, 4 epochs, minibatches of 256) as the policy optimiser, TRPO in one
+#   comparison;
+# - rollouts of whole episodes: 64 layouts x 32 steps = 2,048 steps an iteration, episodes carried
+#   across iterations until success or the 300-step cap (`GAILConfig.rollout = "episodes"`);
+# - a discriminator with **its own encoder** (`shared_encoder=False`); one comparison keeps
+#   the paper's shared encoder (Fig. 2), where the discriminator's loss also trains the policy's
+#   features;
+# - a BC start on the demonstrations and their 8 mirror images (`visgail.learn.augment`), except
+#   in the from-scratch comparison.
+#
+# Evaluation as in notebook 05: one episode on each of 500 fresh layouts per seed, sampled
+# actions, a capped episode counts as 300 steps, the noisy expert (noise 0.1) on the same layouts
+# as the reference. Budget curves show 100 layouts every 57,344 steps (28 iterations). Intervals are 95%
+# percentile bootstraps of the seed mean (`visgail.studies.stats`); with 5 seeds read them as
+# the spread of the seed mean.
+#
+# Each (variant, seed) is one call of `visgail.studies.adversarial.run_adversarial`;
+# `visgail.studies.sweep.run_sweep` spreads them over `workers` processes and caches each
+# finished one under `runs/07_adversarial_imitation_at_scale/`, and each run keeps its
+# checkpoint there, so an interrupted notebook resumes where it stopped.
+#
+# Outputs: `figures/07_*.png` and `results/07_adversarial_imitation_at_scale.json`.
+
+# %% tags=["parameters"]
+seed = 0  # first seed; the headline runs use seeds seed .. seed + n_seeds - 1
+n_seeds = 5  # seeds of the headline runs (issue 9: at least 5)
+quick = False  # tiny budgets (and 2 seeds) for the tests
+output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
+workers = 2  # processes for the sweeps, one torch thread each
+
+# %%
+import time
+
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+
+from visgail import paths
+from visgail.env.datasets import expert_dataset
+from visgail.plots.adversarial import plot_budget_curves, plot_reward_field, plot_reward_vs_success
+from visgail.plots.beyond import plot_ci_bars
+from visgail.plots.frames import save_figure
+from visgail.studies.action_field import visited_cells
+from visgail.studies.adversarial import BUDGETS, run_adversarial
+from visgail.studies.gallery import save_json
+from visgail.studies.stats import format_ci, summarise
+from visgail.studies.sweep import run_sweep
+from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS
+
+torch.set_num_threads(1)
+NAME = "07_adversarial_imitation_at_scale"
+budget = "quick" if quick else "full"
+if quick:
+    n_seeds = min(n_seeds, 2)
+SEEDS = list(range(seed, seed + n_seeds))
+ACTION_TYPES = ("discrete", "continuous")
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+run_root = runs_dir / NAME
+timing = {}
+B = BUDGETS[budget]
+print(
+    f"budget {budget!r}: {B.iterations} iterations x {B.num_envs * B.n_steps} steps = "
+    f"{B.iterations * B.num_envs * B.n_steps:,} policy env-steps a run; seeds {SEEDS}, {workers} worker(s)"
+)
+
+
+def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="image"):
+    # one run_adversarial call, its checkpoint folder under this notebook's runs/
+    name = f"{variant}_{action_type}_{start}_{optimizer}_{obs}"
+    return dict(
+        variant=variant,
+        seed=s,
+        action_type=action_type,
+        start=start,
+        optimizer=optimizer,
+        obs=obs,
+        budget=budget,
+        run_dir=str(run_root / "runs" / budget / name / f"seed{s}"),
+    )
+
+
+def sweep(section, jobs):
+    # run_sweep with this notebook's cache folder and workers, timed per section
+    t0 = time.perf_counter()
+    out = run_sweep(
+        run_adversarial, jobs, cache_dir=run_root / "sweeps" / budget / section, workers=workers, desc=section
+    )
+    timing[section] = round(time.perf_counter() - t0, 1)
+    return out
+
+
+def row(run):
+    # the per-seed numbers of one run, as a flat dict
+    return {
+        "variant": run["variant"],
+        "action_type": run["action_type"],
+        "start": run["start"],
+        "optimizer": run["optimizer"],
+        "obs": run["obs"],
+        "seed": run["seed"],
+        "ratio": run["ratio"],
+        "success": run["final"]["success_rate"],
+        "steps": run["final"]["mean"],
+        "expert_steps": run["expert"]["mean"],
+        "bc_ratio": None if run["bc_start"] is None else run["bc_start"]["mean"] / run["expert"]["mean"],
+        "bc_success": None if run["bc_start"] is None else run["bc_start"]["success_rate"],
+        "expert_queries": run["expert_queries"],
+        "cpu_s": run["cpu_s"],
+    }
+
+
+# %% [markdown]
+# ## Which runs get 5 seeds
+#
+# One iteration (2,048 policy steps) costs 0.9 s on one core of the machine the earlier
+# benchmarks ran on, and 2.4 s on the slower one this notebook's committed run used
+# (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README records both).
+# A 1M-step run therefore costs 8 to 20 core-minutes, and the 45-minute budget on two cores
+# holds 4 to 11 of them: not the 18 runs below. Every run is 401,408 steps instead. The curves
+# say what that costs: the 5-seed curves are flat well before their end, and the collapses
+# happen within the first 100,000 steps.
+#
+# **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
+# measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the
+# shared encoder, from scratch, TRPO, the many-hot yardstick), enough to see a collapse or a
+# plateau, not to rank close variants.
+
+# %%
+headline_runs = sweep("headline", [job("log_d", s, a) for a in ACTION_TYPES for s in SEEDS])
+headline_rows = [row(r) for r in headline_runs]
+print(
+    pd.DataFrame(headline_rows).drop(columns=["variant", "start", "optimizer", "obs"]).round(3).to_string(index=False)
+)
+
+# %% [markdown]
+# ## Budget curves: `log D` from a BC start, 5 seeds
+#
+# Success and steps to the goal against policy env-steps, the BC start and the expert (each
+# the mean over the same seeds, on the 500 final layouts) as horizontal lines.
+
+# %%
+fig, axes = plt.subplots(2, 2, figsize=(10, 6.8), layout="constrained")
+for j, a in enumerate(ACTION_TYPES):
+    runs = [r for r in headline_runs if r["action_type"] == a]
+    refs_success = {
+        "BC start": float(np.mean([r["bc_start"]["success_rate"] for r in runs])),
+        "expert": float(np.mean([r["expert"]["success_rate"] for r in runs])),
+    }
+    refs_steps = {
+        "BC start": float(np.mean([r["bc_start"]["mean"] for r in runs])),
+        "expert": float(np.mean([r["expert"]["mean"] for r in runs])),
+    }
+    plot_budget_curves(
+        {"log D, BC start": runs}, "success_rate", reference_lines=refs_success, ax=axes[0, j], title=f"{a}: success"
+    )
+    plot_budget_curves(
+        {"log D, BC start": runs},
+        "mean",
+        reference_lines=refs_steps,
+        log_y=True,
+        ax=axes[1, j],
+        title=f"{a}: steps to the goal",
+    )
+save_figure(fig, figures_dir / "07_budget_curves.png")
+plt.show()
+
+# %% [markdown]
+# ## Target 1: an agent at the expert's level, without expert queries
+#
+# The candidates are the BC start (BC on the demonstrations and their mirror images) and the
+# adversarial learner on top of it; per action type we report whichever has the lower mean
+# ratio. The target: at most 1.1x the expert's steps with at least 99% success on **every** seed.
+
+
+# %%
+def per_seed(rows, key):
+    return [float(r[key]) for r in sorted(rows, key=lambda r: r["seed"])]
+
+
+def ci(values):
+    # values per seed, their mean and 95% interval (one row of visgail.studies.stats.summarise)
+    table = summarise([{"g": 0, "v": v} for v in values], "g", "v")[0]
+    return {"values": values, "mean": table["mean"], "lo": table["lo"], "hi": table["hi"], "n": len(values)}
+
+
+target, target_frame = {}, []
+for a in ACTION_TYPES:
+    rows = [r for r in headline_rows if r["action_type"] == a]
+    candidates = {
+        "BC start (100 demos + mirror images)": (per_seed(rows, "bc_ratio"), per_seed(rows, "bc_success")),
+        "log D GAIL from the BC start": (per_seed(rows, "ratio"), per_seed(rows, "success")),
+    }
+    best = min(candidates, key=lambda k: np.mean(candidates[k][0]))
+    ratios, successes = candidates[best]
+    met = [r <= TARGET_RATIO and s >= TARGET_SUCCESS for r, s in zip(ratios, successes)]
+    target[a] = {
+        "agent": best,
+        "ratio": ci(ratios),
+        "success": ci(successes),
+        "expert_queries": ci([0.0] * len(ratios)),
+        "seeds_met": int(sum(met)),
+        "met": bool(all(met)),
+    }
+    for name, (rs, ss) in candidates.items():
+        target_frame.append(
+            {
+                "action type": a,
+                "agent": name,
+                "ratio": format_ci(ci(rs), 3),
+                "success": format_ci(ci(ss), 3),
+                "seeds at target": int(sum(r <= TARGET_RATIO and s >= TARGET_SUCCESS for r, s in zip(rs, ss))),
+            }
+        )
+print(f"target: ratio <= {TARGET_RATIO}, success >= {TARGET_SUCCESS:.0%} on each of {len(SEEDS)} seeds")
+pd.DataFrame(target_frame)
+
+# %%
+fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+for ax, key, bc_key, label in (
+    (axes[0], "ratio", "bc_ratio", "agent steps / expert steps"),
+    (axes[1], "success", "bc_success", "success rate"),
+):
+    table = {}
+    for a in ACTION_TYPES:
+        rows = [r for r in headline_rows if r["action_type"] == a]
+        table[f"{a}: BC start"] = per_seed(rows, bc_key)
+        table[f"{a}: + log D GAIL"] = per_seed(rows, key)
+    refs = (
+        {f"target {TARGET_RATIO}x": TARGET_RATIO, "expert": 1.0}
+        if key == "ratio"
+        else {f"target {TARGET_SUCCESS:.0%}": TARGET_SUCCESS}
+    )
+    plot_ci_bars(table, key, ax=ax, reference_lines=refs, ylabel=label, title=f"{label}: 500 random layouts per seed")
+    if key == "ratio":
+        ax.set_yscale("log")
+save_figure(fig, figures_dir / "07_target.png")
+plt.show()
+
+# %% [markdown]
+# ## The reward forms, the shared encoder, from scratch, TRPO and the many-hot yardstick
+#
+# One seed each (seed 0), discrete moves, the same budget. The `log D` curve is the
+# headline's seed 0. `log_d+shared` is the paper's architecture (Fig. 2): one encoder, trained
+# by both the discriminator's loss and the policy's.
+
+# %%
+COMPARISONS = {
+    "InfoGAIL reward (WGAN, 2 + 0.1 f)": job("infogail", seed),
+    "-log(1 - D)": job("neg_log_1m_d", seed),
+    "log D + absorbing (DAC)": job("absorbing", seed),
+    "AIRL": job("airl", seed),
+    "log D, shared encoder (Fig. 2)": job("log_d+shared", seed),
+    "log D from scratch": job("log_d", seed, start="scratch"),
+    "log D, TRPO": job("log_d", seed, optimizer="trpo"),
+    "log D, many-hot MLP": job("log_d", seed, obs="manyhot"),
+}
+comparison_runs = dict(zip(COMPARISONS, sweep("comparisons", list(COMPARISONS.values()))))
+comparison_runs = {
+    "log D (headline, seed 0)": next(r for r in headline_runs if r["action_type"] == "discrete" and r["seed"] == seed)
+} | comparison_runs
+comparison_rows = [{"run": k} | row(r) for k, r in comparison_runs.items()]
+pd.DataFrame(comparison_rows)[
+    ["run", "ratio", "success", "steps", "expert_steps", "bc_ratio", "bc_success", "cpu_s"]
+].round(3)
+
+# %%
+first = next(iter(comparison_runs.values()))
+refs = {"BC start": first["bc_start"]["success_rate"], "expert": first["expert"]["success_rate"]}
+fig, axes = plt.subplots(1, 3, figsize=(15, 3.8), layout="constrained")
+groups = {k: [r] for k, r in comparison_runs.items()}
+rewards_only = {k: v for k, v in groups.items() if k in list(groups)[:6]}
+plot_budget_curves(
+    rewards_only, "success_rate", reference_lines=refs, ax=axes[0], title="reward forms and encoders: success (seed 0)"
+)
+rest = {k: v for k, v in groups.items() if k not in rewards_only or k == "log D (headline, seed 0)"}
+plot_budget_curves(
+    rest, "success_rate", reference_lines=refs, ax=axes[1], title="start, optimiser, input: success (seed 0)"
+)
+plot_budget_curves(groups, "disc_acc", ax=axes[2], title="discriminator accuracy (training batches)")
+save_figure(fig, figures_dir / "07_comparisons.png")
+plt.show()
+
+# %% [markdown]
+# ## Where a learner fails, why
+#
+# Left: each run's path through (mean reward the discriminator paid, success) over its budget
+# curve; a path going right and down is a policy exploiting its discriminator. Right: the
+# learned reward over the grid of one layout at the end of training, for the expert's action
+# in each cell (AIRL: its `f`), Goal0 starred and the cells the 100 demonstrations visit dotted.
+
+# %%
+fig, ax = plt.subplots(figsize=(5.5, 4), layout="constrained")
+plot_reward_vs_success(groups, ax=ax, title="reward paid against success (seed 0)")
+save_figure(fig, figures_dir / "07_reward_vs_success.png")
+plt.show()
+
+demos = expert_dataset(1, B.n_demos, obs_type="image", action_type="discrete", seed=seed, progress=False)
+visited = visited_cells(demos)
+shown = [k for k in groups if k != "log D, many-hot MLP"][:6]
+fig, axes = plt.subplots(2, 3, figsize=(12, 7), layout="constrained")
+for ax, k in zip(axes.ravel(), shown):
+    plot_reward_field(comparison_runs[k]["reward_field"], visited=visited, ax=ax, title=k)
+save_figure(fig, figures_dir / "07_reward_fields.png")
+plt.show()
+
+# %% [markdown]
+# ## Target 2: does an adversarial learner beat its BC start?
+#
+# Per action type: the headline variant's success interval over seeds against its BC start's.
+# "Above" means the whole interval of the learner lies above the whole interval of the start.
+
+# %%
+beats = {}
+for a in ACTION_TYPES:
+    rows = [r for r in headline_rows if r["action_type"] == a]
+    after, before = ci(per_seed(rows, "success")), ci(per_seed(rows, "bc_success"))
+    beats[a] = {"variant": "log_d", "above": bool(after["lo"] > before["hi"]), "success": after, "bc_success": before}
+    print(f"{a}: log D success {format_ci(after, 3)} vs BC start {format_ci(before, 3)}: above = {beats[a]['above']}")
+
+# %% [markdown]
+# ## Notebook 06's small budget beside this one
+#
+# Notebook 06 ran the reward forms for 20 iterations of 8 layouts x 16 steps (2,560 policy
+# steps a run) on the paper's CNN; its verdicts are restated here at about 160 times that budget.
+
+# %%
+small = {}
+small_path = results_dir / "06_beyond_the_dagger_problem.json"
+if small_path.is_file():
+    import json
+
+    reward_ci = json.loads(small_path.read_text())["reward_bias"]["ci"]
+    small = {r["variant"]: r for r in reward_ci.get("success_rate", [])}
+names_06 = {
+    "InfoGAIL reward (WGAN, 2 + 0.1 f)": "infogail",
+    "-log(1 - D)": "neg_log_1m_d",
+    "log D (headline, seed 0)": "log_d",
+    "log D + absorbing (DAC)": "log_d+absorbing",
+    "AIRL": "airl",
+}
+restated = [
+    {
+        "variant": k,
+        "small_budget_success": small.get(v),
+        "success": comparison_runs[k]["final"]["success_rate"],
+        "ratio": comparison_runs[k]["ratio"],
+    }
+    for k, v in names_06.items()
+]
+pd.DataFrame(
+    {
+        "variant": r["variant"],
+        "06, 2,560 steps: success (5 seeds)": "-"
+        if r["small_budget_success"] is None
+        else format_ci(r["small_budget_success"], 3),
+        f"07, {B.iterations * B.num_envs * B.n_steps:,} steps: success (seed 0)": round(r["success"], 3),
+        "07: ratio (seed 0)": round(r["ratio"], 3),
+    }
+    for r in restated
+)
+
+# %% [markdown]
+# ## Results file
+#
+# `results/07_adversarial_imitation_at_scale.json` keeps every per-seed value, the intervals,
+# the curves, the wall time of each sweep and the settings; `paper/REPRODUCTION.md` reads it
+# (`make report`).
+
+# %%
+for a, t in target.items():
+    print(
+        f"target 1, {a}: {t['agent']}: ratio {format_ci(t['ratio'], 3)}, success {format_ci(t['success'], 3)}, "
+        f"met on {t['seeds_met']} of {len(SEEDS)} seeds"
+    )
+results = {
+    "notebook": NAME,
+    "parameters": {"seed": seed, "n_seeds": n_seeds, "quick": quick, "workers": workers, "budget": budget},
+    "seeds": SEEDS,
+    "env_steps_per_run": B.iterations * B.num_envs * B.n_steps,
+    "n_eval": B.n_eval,
+    "target": target,
+    "beats_bc_start": beats,
+    "headline": {
+        "rows": headline_rows,
+        "curves": {f"{r['action_type']}/seed{r['seed']}": r["curve"] for r in headline_runs},
+    },
+    "comparisons": {
+        "rows": comparison_rows,
+        "curves": {k: r["curve"] for k, r in comparison_runs.items()},
+        "reward_fields": {k: r["reward_field"] for k, r in comparison_runs.items()},
+    },
+    "small_budget_restated": restated,
+    "thresholds": {"ratio": TARGET_RATIO, "success": TARGET_SUCCESS},
+    "timing_s": timing,
+    "settings": {
+        "config": headline_runs[0]["config"],
+        "cpu_s": sum(r["cpu_s"] for r in headline_runs) + sum(r["cpu_s"] for r in comparison_runs.values()),
+        "precision": "fp32",
+    },
+}
+print("wrote", save_json(results, results_dir / f"{NAME}.json"))
+print("sweep wall times (s):", timing)

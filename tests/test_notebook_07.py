@@ -1,0 +1,79 @@
+"""Notebook 07 (adversarial imitation at real budgets, issue 9) in quick mode: it runs end
+to end on 2 seeds and 2 workers into a temporary ``output_dir``, writes every figure and a
+results file of the issue's shape, resumes from its sweep cache, and leaves the committed
+full-run outputs alone."""
+
+from __future__ import annotations
+
+import pytest
+from notebook_runner import assert_valid_png, committed_outputs, quick_run, rerun_from_cache
+
+NAME = "07_adversarial_imitation_at_scale"
+FIGURES = (
+    "07_budget_curves.png",
+    "07_target.png",
+    "07_comparisons.png",
+    "07_reward_vs_success.png",
+    "07_reward_fields.png",
+)
+ACTION_TYPES = {"discrete", "continuous"}
+
+
+@pytest.fixture(scope="module")
+def run07(tmp_path_factory):
+    return quick_run(NAME, FIGURES, tmp_path_factory.mktemp("nb07"))
+
+
+@pytest.mark.notebook
+def test_quick_run_leaves_committed_outputs_alone(run07):
+    assert committed_outputs(FIGURES, f"{NAME}.json") == run07[2]
+
+
+@pytest.mark.notebook
+@pytest.mark.parametrize("figure", FIGURES)
+def test_figures_are_valid_pngs(run07, figure):
+    assert_valid_png(run07[1] / "figures" / figure, min_width=500, min_height=250, min_bytes=5_000)
+
+
+def _check_ci(entry: dict, n: int) -> None:
+    assert len(entry["values"]) == n and entry["lo"] <= entry["mean"] <= entry["hi"]
+    assert entry["mean"] == pytest.approx(sum(entry["values"]) / n)
+
+
+@pytest.mark.notebook
+def test_results_hold_the_targets_in_the_issue_shape(run07):
+    res = run07[3]
+    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True
+    assert set(res["target"]) == ACTION_TYPES and set(res["beats_bc_start"]) == ACTION_TYPES
+    for a in ACTION_TYPES:
+        t = res["target"][a]
+        for key in ("ratio", "success", "expert_queries"):
+            _check_ci(t[key], 2)
+        assert t["expert_queries"]["values"] == [0.0, 0.0]
+        assert all(0.0 <= s <= 1.0 for s in t["success"]["values"]) and all(r > 0 for r in t["ratio"]["values"])
+        b = res["beats_bc_start"][a]
+        assert b["variant"] == "log_d" and isinstance(b["above"], bool)
+        assert b["above"] == (b["success"]["lo"] > b["bc_success"]["hi"])
+    rows = res["headline"]["rows"]
+    assert {(r["action_type"], r["seed"]) for r in rows} == {(a, s) for a in ACTION_TYPES for s in (0, 1)}
+    assert all(r["expert_queries"] == 0 for r in rows)
+
+
+@pytest.mark.notebook
+def test_every_comparison_has_a_curve_and_a_reward_field(run07):
+    comp = run07[3]["comparisons"]
+    names = [r["run"] for r in comp["rows"]]
+    assert len(names) == 9 and set(comp["curves"]) == set(names) == set(comp["reward_fields"])
+    assert {r["variant"] for r in comp["rows"]} == {
+        "log_d", "infogail", "neg_log_1m_d", "absorbing", "airl", "log_d+shared"
+    }  # fmt: skip
+    assert {r["start"] for r in comp["rows"]} == {"bc", "scratch"}
+    assert {r["optimizer"] for r in comp["rows"]} == {"ppo", "trpo"} and {r["obs"] for r in comp["rows"]} == {
+        "image", "manyhot"
+    }  # fmt: skip
+
+
+@pytest.mark.notebook
+def test_a_rerun_resumes_from_the_sweep_cache(run07):
+    again = rerun_from_cache(NAME, run07[1], min_files=12)
+    assert again["target"] == run07[3]["target"] and again["beats_bc_start"] == run07[3]["beats_bc_start"]

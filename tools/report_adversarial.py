@@ -1,0 +1,64 @@
+"""The report's section on adversarial imitation at real budgets (notebook 07): the targets
+of issue 9 over seeds with 95% bootstrap intervals, the one-seed comparisons beside them, and
+notebook 06's small-budget verdicts restated."""
+
+from __future__ import annotations
+
+from report_beyond import ci
+from report_core import Report, guarded
+
+
+@guarded(
+    "Beyond · Adversarial imitation at real budgets, no expert queries (issue 9)", "07_adversarial_imitation_at_scale"
+)
+def section_07(rep: Report, res: dict) -> None:
+    seeds, th = res["seeds"], res["thresholds"]
+    rep.add(
+        "",
+        f"Not a claim of the paper. Game 1 on random layouts, 100 demonstrations recorded once and no expert call "
+        f"after that; {res['env_steps_per_run']:,} policy env-steps a run; {res['n_eval']} fresh layouts per seed; "
+        f"{len(seeds)} seeds for `log D` from a BC start, one seed (seed 0, discrete) for every comparison.",
+    )
+    rep.figure("07_budget_curves.png", f"Success and steps against policy env-steps, {len(seeds)} seeds")
+    rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
+    for a in ("discrete", "continuous"):
+        rows = [r for r in res["headline"]["rows"] if r["action_type"] == a]
+        for name, rk, sk in (
+            ("BC start", "bc_ratio", "bc_success"),
+            ("log D GAIL from the BC start", "ratio", "success"),
+        ):
+            rs, ss = [r[rk] for r in rows], [r[sk] for r in rows]
+            at = sum(x <= th["ratio"] and y >= th["success"] for x, y in zip(rs, ss))
+            rep.add(
+                f"| {a} | {name} | {min(rs):.3f}-{max(rs):.3f} (mean {sum(rs) / len(rs):.3f}) | "
+                f"{min(ss):.1%}-{max(ss):.1%} | {at} of {len(rows)} |"
+            )
+    rep.table()
+    for a, t in res["target"].items():
+        rep.row(
+            f"Game 1, {a}: <= {th['ratio']}x the expert's steps at >= {th['success']:.0%} success on every seed, "
+            "no expert queries",
+            "(our target)",
+            f"{t['agent']}: ratio {ci(t['ratio'], 3)}, success {ci(t['success'], 1, True)}, "
+            f"expert queries {t['expert_queries']['mean']:.0f}",
+            f"{'met' if t['met'] else 'not met'}: {t['seeds_met']} of {len(t['ratio']['values'])} seeds",
+        )
+    for a, b in res["beats_bc_start"].items():
+        rep.row(
+            f"Game 1, {a}: an adversarial learner's success interval above its BC start's",
+            "(our target)",
+            f"{b['variant']}: {ci(b['success'], 1, True)} vs BC start {ci(b['bc_success'], 1, True)}",
+            "met" if b["above"] else "not met (intervals touch or overlap)",
+        )
+    rep.add("", "### Comparisons (seed 0, discrete moves)")
+    rep.figure("07_comparisons.png", "Success and discriminator accuracy per comparison")
+    rep.add("", "| Run | Ratio | Success | BC start ratio |", "|---|---|---|---|")
+    for r in res["comparisons"]["rows"]:
+        bc = "-" if r["bc_ratio"] is None else f"{r['bc_ratio']:.3f}"
+        rep.add(f"| {r['run']} | {r['ratio']:.3f} | {r['success']:.1%} | {bc} |")
+    rep.figure("07_reward_fields.png", "The learned reward over one layout's grid")
+    rep.add("", "### Notebook 06's small budget (2,560 steps a run) beside this one")
+    rep.add("", "| Variant | 06: success (5 seeds) | 07: success (seed 0) | 07: ratio (seed 0) |", "|---|---|---|---|")
+    for r in res["small_budget_restated"]:
+        small = "-" if r["small_budget_success"] is None else ci(r["small_budget_success"], 1, True)
+        rep.add(f"| {r['variant']} | {small} | {r['success']:.1%} | {r['ratio']:.3f} |")
