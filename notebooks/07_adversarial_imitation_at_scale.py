@@ -187,7 +187,6 @@ for j, a in enumerate(ACTION_TYPES):
         {"log D, BC start": runs},
         "mean",
         reference_lines=refs_steps,
-        log_y=True,
         ax=axes[1, j],
         title=f"{a}: steps to the goal",
     )
@@ -338,14 +337,27 @@ plt.show()
 #
 # Per action type: the headline variant's success interval over seeds against its BC start's.
 # "Above" means the whole interval of the learner lies above the whole interval of the start.
+# A BC start that already succeeds on nearly every layout leaves no room above it, so the
+# steps are compared too: "below" when the learner's ratio interval lies under the start's.
 
 # %%
 beats = {}
 for a in ACTION_TYPES:
     rows = [r for r in headline_rows if r["action_type"] == a]
     after, before = ci(per_seed(rows, "success")), ci(per_seed(rows, "bc_success"))
-    beats[a] = {"variant": "log_d", "above": bool(after["lo"] > before["hi"]), "success": after, "bc_success": before}
+    ratio, bc_ratio = ci(per_seed(rows, "ratio")), ci(per_seed(rows, "bc_ratio"))
+    beats[a] = {
+        "variant": "log_d",
+        "above": bool(after["lo"] > before["hi"]),
+        "success": after,
+        "bc_success": before,
+        "ratio": ratio,
+        "bc_ratio": bc_ratio,
+        "ratio_below": bool(ratio["hi"] < bc_ratio["lo"]),
+    }
     print(f"{a}: log D success {format_ci(after, 3)} vs BC start {format_ci(before, 3)}: above = {beats[a]['above']}")
+    below = beats[a]["ratio_below"]
+    print(f"{a}: log D ratio {format_ci(ratio, 3)} vs BC start {format_ci(bc_ratio, 3)}: below = {below}")
 
 # %% [markdown]
 # ## Notebook 06's small budget beside this one

@@ -1,12 +1,12 @@
 """Notebook 07 (adversarial imitation at real budgets, issue 9) in quick mode: it runs end
 to end on 2 seeds and 2 workers into a temporary ``output_dir``, writes every figure and a
-results file of the issue's shape, resumes from its sweep cache, and leaves the committed
-full-run outputs alone."""
+results file of the issue's shape and leaves the committed full-run outputs alone (its
+sweeps resume as notebook 06's do: ``tests/test_notebook_06.py``, ``tests/test_sweep.py``)."""
 
 from __future__ import annotations
 
 import pytest
-from notebook_runner import assert_valid_png, committed_outputs, quick_run, rerun_from_cache
+from notebook_runner import assert_valid_png, committed_outputs, quick_run
 
 NAME = "07_adversarial_imitation_at_scale"
 FIGURES = (
@@ -71,9 +71,3 @@ def test_every_comparison_has_a_curve_and_a_reward_field(run07):
     assert {r["optimizer"] for r in comp["rows"]} == {"ppo", "trpo"} and {r["obs"] for r in comp["rows"]} == {
         "image", "manyhot"
     }  # fmt: skip
-
-
-@pytest.mark.notebook
-def test_a_rerun_resumes_from_the_sweep_cache(run07):
-    again = rerun_from_cache(NAME, run07[1], min_files=12)
-    assert again["target"] == run07[3]["target"] and again["beats_bc_start"] == run07[3]["beats_bc_start"]

@@ -194,3 +194,21 @@ def test_beyond_section_verdicts_follow_the_numbers(tmp_path):
     assert "not separable" in line(text, "airl against InfoGAIL's reward")
     per_game = line(text, "At least 95% success on each of the 11 games")
     assert per_game.endswith("| not met |") == (len(res["targets"]["games_at_95"]) < 11)
+
+
+def test_adversarial_section_verdicts_follow_the_numbers(tmp_path):
+    """Notebook 07's targets are computed from its per-seed values: one seed past 1.1x fails
+    target 1, and target 2 follows the two success intervals."""
+    res = json.loads((paths.RESULTS / "07_adversarial_imitation_at_scale.json").read_text())
+    t = res["target"]["discrete"]
+    n = len(t["ratio"]["values"])
+    t |= {"met": True, "seeds_met": n, "agent": "log D GAIL from the BC start"}
+    text = report(tmp_path, {"07_adversarial_imitation_at_scale": res})
+    assert line(text, "Game 1, discrete: <= 1.1x").endswith(f"| met: {n} of {n} seeds |")
+    t |= {"met": False, "seeds_met": n - 1}
+    b = res["beats_bc_start"]["continuous"]
+    b |= {"above": True}
+    text = report(tmp_path, {"07_adversarial_imitation_at_scale": res})
+    assert line(text, "Game 1, discrete: <= 1.1x").endswith(f"| not met: {n - 1} of {n} seeds |")
+    assert line(text, "Game 1, continuous: an adversarial learner").endswith("| met |")
+    assert "expert queries 0" in line(text, "Game 1, discrete: <= 1.1x")

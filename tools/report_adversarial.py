@@ -50,6 +50,13 @@ def section_07(rep: Report, res: dict) -> None:
             f"{b['variant']}: {ci(b['success'], 1, True)} vs BC start {ci(b['bc_success'], 1, True)}",
             "met" if b["above"] else "not met (intervals touch or overlap)",
         )
+        if "ratio_below" in b:
+            rep.row(
+                f"Game 1, {a}: an adversarial learner's step ratio interval below its BC start's",
+                "(beside the target)",
+                f"{b['variant']}: {ci(b['ratio'], 3)} vs BC start {ci(b['bc_ratio'], 3)}",
+                "yes" if b["ratio_below"] else "no (intervals touch or overlap)",
+            )
     rep.add("", "### Comparisons (seed 0, discrete moves)")
     rep.figure("07_comparisons.png", "Success and discriminator accuracy per comparison")
     rep.add("", "| Run | Ratio | Success | BC start ratio |", "|---|---|---|---|")

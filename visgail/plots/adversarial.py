@@ -67,10 +67,14 @@ def plot_budget_curves(
         n = min(len(c[0]) for c in curves)
         x = curves[0][0][:n]
         ys = np.stack([c[1][:n] for c in curves])
+        style = "-" if i < 8 else "--"  # past the 8 palette colours, dashed
         for y in ys:
-            ax.plot(x, y, color=colour(i), linewidth=0.6, alpha=0.35)
+            ax.plot(x, y, color=colour(i), linewidth=0.6, alpha=0.35, linestyle=style)
         mean = ys.mean(axis=0)
-        ax.plot(x, mean, color=colour(i), linewidth=1.8, label=f"{label} (n={len(ys)})", marker="o", markersize=3)
+        ax.plot(
+            x, mean, color=colour(i), linewidth=1.8, linestyle=style, label=f"{label} (n={len(ys)})", marker="o",
+            markersize=3,
+        )  # fmt: skip
         if len(ys) > 1:
             bands = [bootstrap_ci(ys[:, j], n_resamples=2000) for j in range(n)]
             ax.fill_between(x, [b["lo"] for b in bands], [b["hi"] for b in bands], color=colour(i), alpha=0.18, lw=0)

@@ -5,7 +5,8 @@ The paper's setting: Game 1 on fully random layouts (Goal0 anywhere, the agent a
 run uses the cell-keypoint encoder (``visgail.learn.keypoints``) for policy, discriminator
 and value net, PPO (or TRPO) as the policy optimiser and episodes carried across
 iterations (``GAILConfig.rollout="episodes"``), so that a learner pays for every step of a
-long episode. ``run_adversarial(variant, seed, ...)`` trains one ``VARIANTS`` entry from
+long episode; the discriminator has an encoder of its own (``BASE``).
+``run_adversarial(variant, seed, ...)`` trains one ``VARIANTS`` entry from
 scratch or from a Behavioural-Cloning start (the target agent's BC recipe: the
 demonstrations and their 8 mirror images, ``visgail.learn.augment``) and returns its
 budget curve: success and steps to the goal on fresh layouts every ``eval_every``
@@ -83,8 +84,11 @@ BASE = GAILConfig(
 )
 """The shared settings (``benchmarks/keypoint_ppo.py`` times the same ones). The
 discriminator has its own encoder (``shared_encoder=False``, as HumanCompatibleAI/imitation's
-reward nets do): with the paper's shared one, its loss moves the policy's input features
-outside PPO's trust region, and BC starts collapse (notebook 07 measures both)."""
+reward nets do): with the paper's shared one its loss also moves the policy's input features,
+outside PPO's trust region. Measured with ``log D`` from BC starts (discrete): shared, 2 of 5
+seeds collapsed within 1M steps (to 16% and 28% success); seed 2, which collapsed before 100k
+steps shared, stays at 100% with its own encoder (issue 9's notes). Notebook 07 keeps one
+shared-encoder run as a comparison."""
 
 
 @dataclass(frozen=True)
@@ -200,7 +204,8 @@ def run_adversarial(
     Every setting is checked before any work starts (``ValueError`` naming it). ``run_dir``
     keeps the run's checkpoint and its curve so far (``curve.json``), so an interrupted call
     resumes where it stopped (default: a temporary folder, removed after). Returns a JSON-
-    ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``; ``expert``
+    ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``, ``obs``
+    (``OBS_TYPES``: the frame through the keypoint encoder, or the many-hot world); ``expert``
     and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts
     (``mean``, ``std``, ``success_rate``, ``n``), ``curve`` (per point: ``iteration``,
     ``env_steps``, ``eval`` on ``n_eval_curve`` layouts, the window's mean ``disc_acc``,
