@@ -82,7 +82,8 @@ BASE = GAILConfig(
     n_steps=32,
     checkpoint_every=10**9,  # train_gail checkpoints where run_adversarial stops it
 )
-"""The shared settings (``benchmarks/keypoint_ppo.py`` times the same ones). The
+"""The shared settings (``benchmarks/keypoint_ppo.py`` times them with the paper's shared
+encoder, as they were when it was measured). The
 discriminator has its own encoder (``shared_encoder=False``, as HumanCompatibleAI/imitation's
 reward nets do): with the paper's shared one its loss also moves the policy's input features,
 outside PPO's trust region. Measured with ``log D`` from BC starts (discrete): shared, 2 of 5
