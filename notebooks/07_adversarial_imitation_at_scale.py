@@ -147,8 +147,10 @@ def row(run):
 # (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README records both).
 # A 1M-step run therefore costs 8 to 20 core-minutes, and the 45-minute budget on two cores
 # holds 4 to 11 of them: not the 18 runs below. Every run is 401,408 steps instead. The curves
-# say what that costs: the 5-seed curves are flat well before their end, and the collapses
-# happen within the first 100,000 steps.
+# say what that costs (committed run): the discrete 5-seed curves are flat from about 170,000
+# steps, the continuous ones still fall slowly until about 340,000; the positive-reward
+# collapses show at the first curve point (57,344 steps); the from-scratch run is still
+# improving at its end, and DAC's absorbing run swings throughout.
 #
 # **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
 # measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the
