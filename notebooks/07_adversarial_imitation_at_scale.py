@@ -73,7 +73,7 @@ from visgail.plots.frames import save_figure
 from visgail.studies.action_field import visited_cells
 from visgail.studies.adversarial import BUDGETS, run_adversarial
 from visgail.studies.gallery import save_json
-from visgail.studies.stats import format_ci, summarise
+from visgail.studies.stats import ci_row, format_ci
 from visgail.studies.sweep import run_sweep
 from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS
 
@@ -208,12 +208,6 @@ def per_seed(rows, key):
     return [float(r[key]) for r in sorted(rows, key=lambda r: r["seed"])]
 
 
-def ci(values):
-    # values per seed, their mean and 95% interval (one row of visgail.studies.stats.summarise)
-    table = summarise([{"g": 0, "v": v} for v in values], "g", "v")[0]
-    return {"values": values, "mean": table["mean"], "lo": table["lo"], "hi": table["hi"], "n": len(values)}
-
-
 target, target_frame = {}, []
 for a in ACTION_TYPES:
     rows = [r for r in headline_rows if r["action_type"] == a]
@@ -226,9 +220,9 @@ for a in ACTION_TYPES:
     met = [r <= TARGET_RATIO and s >= TARGET_SUCCESS for r, s in zip(ratios, successes)]
     target[a] = {
         "agent": best,
-        "ratio": ci(ratios),
-        "success": ci(successes),
-        "expert_queries": ci([0.0] * len(ratios)),
+        "ratio": ci_row(ratios),
+        "success": ci_row(successes),
+        "expert_queries": ci_row([0.0] * len(ratios)),
         "seeds_met": int(sum(met)),
         "met": bool(all(met)),
     }
@@ -237,8 +231,8 @@ for a in ACTION_TYPES:
             {
                 "action type": a,
                 "agent": name,
-                "ratio": format_ci(ci(rs), 3),
-                "success": format_ci(ci(ss), 3),
+                "ratio": format_ci(ci_row(rs), 3),
+                "success": format_ci(ci_row(ss), 3),
                 "seeds at target": int(sum(r <= TARGET_RATIO and s >= TARGET_SUCCESS for r, s in zip(rs, ss))),
             }
         )
@@ -346,8 +340,8 @@ plt.show()
 beats = {}
 for a in ACTION_TYPES:
     rows = [r for r in headline_rows if r["action_type"] == a]
-    after, before = ci(per_seed(rows, "success")), ci(per_seed(rows, "bc_success"))
-    ratio, bc_ratio = ci(per_seed(rows, "ratio")), ci(per_seed(rows, "bc_ratio"))
+    after, before = ci_row(per_seed(rows, "success")), ci_row(per_seed(rows, "bc_success"))
+    ratio, bc_ratio = ci_row(per_seed(rows, "ratio")), ci_row(per_seed(rows, "bc_ratio"))
     beats[a] = {
         "variant": "log_d",
         "above": bool(after["lo"] > before["hi"]),
