@@ -2,11 +2,15 @@
 
 ``dihedral_augment`` turns a dataset of a symmetric game into 8 datasets, one per
 symmetry of the square (identity, the flips and the transposes), with frames, positions
-and the expert's actions transformed together. No new expert labels are drawn.
+and the expert's actions transformed together. ``mirror_augment`` (issue 10) takes the
+four flips only, for any game, and mirrors the mission text with them
+(``mirror_mission``: "left" <-> "right", "north" <-> "south", Game 8's cell, ...). No new
+expert labels are drawn.
 """
 
 from __future__ import annotations
 
+import re
 from dataclasses import replace
 
 import numpy as np
@@ -41,30 +45,83 @@ def dihedral_augment(dataset: ExpertDataset) -> ExpertDataset:
             f"game {dataset.meta.game} is not symmetric under the square's symmetries: "
             f"augment only games {list(SYMMETRIC_GAMES)}"
         )
-    obs, act, pos = dataset.observations, dataset.actions, dataset.positions
-    discrete = act.ndim == 1
-    parts = []
-    for t in (False, True):
-        for fx in (False, True):
-            for fy in (False, True):
-                o, a, p = obs, act.copy(), pos.copy()
-                if t:
-                    o, p = o.transpose(0, 2, 1, 3), p[:, ::-1]
-                    a = _DISCRETE_MAPS["transpose"][a] if discrete else a[:, ::-1]
-                if fx:
-                    o, p = o[:, :, ::-1], p * np.array([-1, 1], np.float32) + np.array([GRID - 1, 0], np.float32)
-                    a = _DISCRETE_MAPS["flip_x"][a] if discrete else a * np.array([-1, 1], np.float32)
-                if fy:
-                    o, p = o[:, ::-1], p * np.array([1, -1], np.float32) + np.array([0, GRID - 1], np.float32)
-                    a = _DISCRETE_MAPS["flip_y"][a] if discrete else a * np.array([1, -1], np.float32)
-                parts.append((np.ascontiguousarray(o), np.ascontiguousarray(a), np.ascontiguousarray(p)))
-    n, rows = dataset.n_trajectories, len(act)
+    parts = [_transform(dataset, t, fx, fy) for t in (False, True) for fx in (False, True) for fy in (False, True)]
+    return _stack(dataset, parts, [dataset.missions] * 8)
+
+
+def _transform(dataset: ExpertDataset, t: bool, fx: bool, fy: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Frames, actions and positions under the transpose (``t``), then ``x -> 9 - x``
+    (``fx``), then ``y -> 9 - y`` (``fy``)."""
+    o, a, p = dataset.observations, dataset.actions.copy(), dataset.positions.copy()
+    discrete = a.ndim == 1
+    if t:
+        o, p = o.transpose(0, 2, 1, 3), p[:, ::-1]
+        a = _DISCRETE_MAPS["transpose"][a] if discrete else a[:, ::-1]
+    if fx:
+        o, p = o[:, :, ::-1], p * np.array([-1, 1], np.float32) + np.array([GRID - 1, 0], np.float32)
+        a = _DISCRETE_MAPS["flip_x"][a] if discrete else a * np.array([-1, 1], np.float32)
+    if fy:
+        o, p = o[:, ::-1], p * np.array([1, -1], np.float32) + np.array([0, GRID - 1], np.float32)
+        a = _DISCRETE_MAPS["flip_y"][a] if discrete else a * np.array([1, -1], np.float32)
+    return np.ascontiguousarray(o), np.ascontiguousarray(a), np.ascontiguousarray(p)
+
+
+def _stack(dataset: ExpertDataset, parts: list, missions: list) -> ExpertDataset:
+    """``len(parts)`` transformed copies of ``dataset`` as one dataset, copy ``k``'s
+    trajectories after copy ``k - 1``'s, with ``missions[k]`` its missions."""
+    k = len(parts)
+    n, rows = dataset.n_trajectories, len(dataset.actions)
     return ExpertDataset(
         observations=np.concatenate([q[0] for q in parts]),
         actions=np.concatenate([q[1] for q in parts]),
         positions=np.concatenate([q[2] for q in parts]),
-        episode_starts=np.concatenate([dataset.episode_starts[:-1] + k * rows for k in range(8)] + [[8 * rows]]),
-        successes=np.tile(dataset.successes, 8),
-        missions=dataset.missions * 8,
-        meta=replace(dataset.meta, n_trajectories=8 * n),
+        episode_starts=np.concatenate([dataset.episode_starts[:-1] + j * rows for j in range(k)] + [[k * rows]]),
+        successes=np.tile(dataset.successes, k),
+        missions=tuple(m for ms in missions for m in ms),
+        meta=replace(dataset.meta, n_trajectories=k * n),
     )
+
+
+_MIRROR_WORDS = {
+    "x": {"left": "right", "right": "left", "east": "west", "west": "east"},
+    "y": {"up": "down", "down": "up", "above": "below", "below": "above", "north": "south", "south": "north",
+          "top": "bottom", "bottom": "top"},
+}  # fmt: skip
+_CELL = re.compile(r"^Go to (\d),(\d)$")
+
+
+def mirror_mission(game: int, mission: str, *, flip_x: bool, flip_y: bool) -> str:
+    """The mission of the mirrored layout (``x -> 9 - x`` if ``flip_x``, ``y -> 9 - y`` if
+    ``flip_y``): left/right, east/west swap under ``flip_x``; up/down, above/below,
+    north/south and the corners' Top/Bottom under ``flip_y`` (capitals kept); Game 8's
+    target cell ``"x,y"`` moves with the flips. Missions without such words stay."""
+    swaps = {**(_MIRROR_WORDS["x"] if flip_x else {}), **(_MIRROR_WORDS["y"] if flip_y else {})}
+
+    def swap(m: re.Match) -> str:
+        word = m.group(0)
+        new = swaps.get(word.lower(), word.lower())
+        return new.capitalize() if word[0].isupper() else new
+
+    out = re.sub(r"[A-Za-z]+", swap, mission)
+    cell = _CELL.match(out) if game == 8 else None
+    if cell:
+        x, y = int(cell.group(1)), int(cell.group(2))
+        out = f"Go to {GRID - 1 - x if flip_x else x},{GRID - 1 - y if flip_y else y}"
+    return out
+
+
+def mirror_augment(dataset: ExpertDataset) -> ExpertDataset:
+    """The dataset and its three mirror images (``x`` flipped, ``y`` flipped, both), in that
+    order, missions mirrored with them (``mirror_mission``): 4x the rows, for any game.
+
+    The flips are exact for the renderer, the moves and the missions of every game; the
+    heading expert's choices transform with them except among equally short routes (its
+    ties go to the x move, and Games 9 and 11 break ties between region cells in row-major
+    order), where the copy takes another equally short one. No transposes: they would turn
+    "left" into "up" and Game 8's ``x,y`` into ``y,x``, and the discrete expert's x-first
+    tie-break would not transform with them."""
+    flips = [(False, False), (True, False), (False, True), (True, True)]
+    parts = [_transform(dataset, False, fx, fy) for fx, fy in flips]
+    game = dataset.meta.game
+    missions = [[mirror_mission(game, m, flip_x=fx, flip_y=fy) for m in dataset.missions] for fx, fy in flips]
+    return _stack(dataset, parts, missions)

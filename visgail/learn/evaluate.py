@@ -15,7 +15,7 @@ episode. Policies that need the world state rather than pixels (the expert) subc
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -83,14 +83,15 @@ def evaluate(
     *,
     obs_type: str = "image",
     action_type: str = "continuous",
-    seed: int = EVAL_SEED,
+    seed: int | Sequence[int] = EVAL_SEED,
     goal_pos: Cell | None = None,
     spawn_radius: float | None = None,
     max_steps: int = MAX_STEPS,
     progress: bool = False,
 ) -> EvalResult:
     """Run ``policy`` for one episode on each of ``n_layouts`` layouts of ``game``
-    (layouts ``seed .. seed + n_layouts - 1``); ``goal_pos``, ``spawn_radius`` and
+    (layouts ``seed .. seed + n_layouts - 1``, or ``seed[i]`` for layout ``i`` when ``seed``
+    is a sequence of ``n_layouts`` seeds); ``goal_pos``, ``spawn_radius`` and
     ``max_steps`` are passed to the environment. Deterministic given ``seed`` and a
     deterministic (or seeded) policy."""
     if isinstance(n_layouts, bool) or not isinstance(n_layouts, (int, np.integer)) or n_layouts < 1:
@@ -98,6 +99,10 @@ def evaluate(
     if game not in GAMES:
         raise ValueError(f"unknown game {game!r}: choose one of {list(GAMES)}")
     n = int(n_layouts)
+    if not isinstance(seed, (int, np.integer)):
+        seed = [int(s) for s in seed]
+        if len(seed) != n:
+            raise ValueError(f"seed holds {len(seed)} layout seeds for n_layouts={n}")
     env = gym.make_vec(
         GAMES[game],
         num_envs=n,
@@ -173,6 +178,19 @@ def random_policy(action_type: str, seed: int | None = 0) -> PolicyFn:
     return lambda obs: rng.integers(0, 4, size=len(obs), dtype=np.int64)
 
 
+def sample_actions(dist, discrete: bool, *, deterministic: bool, gen: torch.Generator) -> torch.Tensor:
+    """Actions from a policy's distribution: the argmax or a sample of a categorical
+    (``(B,)`` long), the mean or a sample of a Gaussian clipped to ``[-1, 1]`` (``(B, 2)``);
+    samples come from ``gen``."""
+    if discrete:
+        probs = dist.probs
+        return probs.argmax(-1) if deterministic else torch.multinomial(probs, 1, generator=gen).squeeze(1)
+    mean = dist.mean
+    if not deterministic:
+        mean = mean + dist.stddev * torch.randn(mean.shape, generator=gen, device=mean.device, dtype=mean.dtype)
+    return mean.clamp(-1.0, 1.0)
+
+
 def torch_policy(policy: torch.nn.Module, *, deterministic: bool, seed: int = 0, batch_size: int = 1024) -> PolicyFn:
     """Wrap a ``visgail.learn.nets.Policy`` as a ``PolicyFn``.
 
@@ -187,14 +205,7 @@ def torch_policy(policy: torch.nn.Module, *, deterministic: bool, seed: int = 0,
 
     @torch.no_grad()
     def act_chunk(x: torch.Tensor) -> torch.Tensor:
-        dist = policy(x)
-        if policy.discrete:
-            probs = dist.probs
-            return probs.argmax(-1) if deterministic else torch.multinomial(probs, 1, generator=gen).squeeze(1)
-        mean = dist.mean
-        if not deterministic:
-            mean = mean + dist.stddev * torch.randn(mean.shape, generator=gen, device=device, dtype=mean.dtype)
-        return mean.clamp(-1.0, 1.0)
+        return sample_actions(policy(x), policy.discrete, deterministic=deterministic, gen=gen)
 
     def act(obs: np.ndarray) -> np.ndarray:
         out = [

@@ -69,7 +69,7 @@ from visgail.env.games import GAME_CLASSES, get_game
 from visgail.env.registry import GAMES
 from visgail.env.world import World
 from visgail.learn.evaluate import EnvPolicy
-from visgail.learn.keypoints import CellKeypointEncoder
+from visgail.learn.keypoints import CellKeypointEncoder, map_features
 from visgail.learn.nets import Policy
 
 ALL_GAMES: tuple[int, ...] = tuple(sorted(GAME_CLASSES))
@@ -192,20 +192,10 @@ class TaskEncoder(nn.Module):
         self.out_dim = mix_hidden
 
     def image_features(self, images: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """Per map, ``(B, K, 2 [+ 2K])``: its keypoint, then the offsets of its instance
-        nearest each keypoint; and ``(B, K)`` presences (logsumexp of the map's cell scores:
-        a soft-argmax alone cannot tell an absent object from one at the centre)."""
+        """``visgail.learn.keypoints.map_features`` of the encoder's score maps."""
         enc = self.cells
         logits = self.logit_scale * enc.cell_logits(images)  # (B, K, C)
-        grid = torch.stack([enc.grid_x, enc.grid_y], dim=1)  # (C, 2)
-        kp = logits.softmax(-1) @ grid  # (B, K, 2)
-        per_map = [kp]
-        if self.nearest_beta > 0:
-            cells_away = (grid[None, None] - kp[:, :, None]).abs().sum(-1) * (GRID_SIZE / 2)  # (B, anchor, C)
-            scores = logits[:, None] - self.nearest_beta * cells_away[:, :, None]  # (B, anchor, map, C)
-            near = scores.softmax(-1) @ grid - kp[:, :, None]  # (B, anchor, map, 2)
-            per_map.append(near.transpose(1, 2).flatten(2))  # (B, map, 2 * anchors)
-        return torch.cat(per_map, dim=2), logits.logsumexp(-1)
+        return map_features(logits, torch.stack([enc.grid_x, enc.grid_y], dim=1), self.nearest_beta)
 
     def forward(self, obs: tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
         images, task = obs

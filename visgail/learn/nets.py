@@ -160,9 +160,17 @@ def prepare_observations(encoder: nn.Module, obs: np.ndarray, *, batch_size: int
     return out
 
 
-def _trunk(in_dim: int, out_dim: int) -> nn.Sequential:
+def trunk(in_dim: int, out_dim: int) -> nn.Sequential:
     """FC(256) - LeakyReLU - FC(128) - FC(out): the generator's layers (Section 3.2)."""
     return nn.Sequential(nn.Linear(in_dim, 256), nn.LeakyReLU(), nn.Linear(256, 128), nn.Linear(128, out_dim))
+
+
+def action_distribution(out: torch.Tensor, discrete: bool, log_std: torch.Tensor) -> Distribution:
+    """The policy head's output ``(B, act_dim)`` as a distribution: a categorical over its
+    logits (discrete), or a diagonal Gaussian with mean ``tanh(out)`` and std ``exp(log_std)``."""
+    if discrete:
+        return Categorical(logits=out)
+    return Independent(Normal(torch.tanh(out), log_std.exp().expand_as(out)), 1)
 
 
 class Policy(nn.Module):
@@ -189,7 +197,7 @@ class Policy(nn.Module):
         self.encoder = encoder
         self.discrete = discrete
         self.act_dim = act_dim if act_dim is not None else (4 if discrete else 2)
-        self.head = _trunk(encoder.out_dim, self.act_dim)
+        self.head = trunk(encoder.out_dim, self.act_dim)
         log_std = torch.full((self.act_dim,), float(log_std_init))
         if learn_log_std and not discrete:
             self.log_std = nn.Parameter(log_std)
@@ -197,10 +205,7 @@ class Policy(nn.Module):
             self.register_buffer("log_std", log_std)
 
     def forward(self, obs: torch.Tensor) -> Distribution:
-        out = self.head(self.encoder(obs))
-        if self.discrete:
-            return Categorical(logits=out)
-        return Independent(Normal(torch.tanh(out), self.log_std.exp().expand_as(out)), 1)
+        return action_distribution(self.head(self.encoder(obs)), self.discrete, self.log_std)
 
     def log_prob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """``(B,)`` log-probabilities of ``actions`` (``(B,)`` long or ``(B, 2)`` float)."""
@@ -255,7 +260,7 @@ class ValueNet(nn.Module):
     def __init__(self, encoder: nn.Module) -> None:
         super().__init__()
         self.encoder = encoder
-        self.head = _trunk(encoder.out_dim, 1)
+        self.head = trunk(encoder.out_dim, 1)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.head(self.encoder(obs)).squeeze(-1)

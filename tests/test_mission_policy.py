@@ -1,0 +1,152 @@
+"""Issue 10's agent: the mission tokenizer, the recurrent FiLM policy, its BC and DAgger."""
+
+import inspect
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils import seeding
+
+from visgail.env.games import CORNERS, GAME_CLASSES, get_game
+from visgail.learn.augment import mirror_mission
+from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
+from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, episode_loss
+from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
+
+
+def test_tokenizer_splits_digits_and_marks():
+    assert tokenize("Go to 2,9") == ["go", "to", "2", ",", "9"]
+    assert tokenize("Go to Goal0, then Goal2") == ["go", "to", "goal", "0", ",", "then", "goal", "2"]
+    assert tokenize("Go to Top-Left") == ["go", "to", "top", "-", "left"]
+
+
+def test_vocabulary_covers_missions_of_unseen_layouts():
+    vocab = mission_vocab()
+    for game in GAME_CLASSES:
+        g = get_game(game)
+        for s in range(50_000, 50_300):
+            vocab.ids_of(g.sample(seeding.np_random(s)[0]).mission)  # raises on an unknown word
+
+
+def test_unknown_word_is_a_clear_error():
+    with pytest.raises(ValueError, match="kitchen"):
+        mission_vocab().encode(["Go to the kitchen"])
+    with pytest.raises(ValueError, match="sequence"):
+        MissionEncoder()("Go to Goal0")
+
+
+def test_mission_encoder_reads_order():
+    enc = MissionEncoder()
+    a, b = "Go to Goal0, then Goal1, then Goal2", "Go to Goal1, then Goal0, then Goal2"
+    out = enc([a, b, a])
+    assert out.shape == (3, enc.out_dim)
+    assert torch.equal(out[0], out[2]) and not torch.allclose(out[0], out[1])
+
+
+def test_forward_takes_the_image_the_mission_and_the_hidden_state_only():
+    params = list(inspect.signature(MissionPolicy.forward).parameters)
+    assert params == ["self", "images", "missions", "hidden"]
+
+
+def _frames(n, seed=0):
+    from visgail.env.world import World
+
+    world = World(get_game(2), n, continuous=False)
+    world.rngs = [seeding.np_random(seed + i)[0] for i in range(n)]
+    world.reset_worlds(np.arange(n))
+    return torch.from_numpy(world.images()), list(world.missions)
+
+
+def test_bad_batches_and_hidden_states_are_clear_errors():
+    policy = MissionPolicy(discrete=True)
+    images, missions = _frames(3)
+    with pytest.raises(ValueError, match="missions"):
+        policy(images, missions[:2], None)
+    with pytest.raises(ValueError, match="hidden"):
+        policy(images, missions, torch.zeros(3, 7))
+    with pytest.raises(ValueError, match="conditioning"):
+        MissionPolicyConfig(conditioning="attention")
+
+
+@pytest.mark.parametrize("memory", [0, 16])
+def test_memory_carries_the_past_and_only_with_a_gru(memory):
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=memory), discrete=True)
+    images, missions = _frames(2)
+    first = images[[0, 1]]
+    same = images[[0, 0]]
+    with torch.no_grad():
+        _, h = policy(first, [missions[0]] * 2, None)  # two different pasts
+        dist, h2 = policy(same, [missions[0]] * 2, h)  # the same present
+    assert h2.shape == (2, memory)
+    assert torch.allclose(dist.probs[0], dist.probs[1]) == (memory == 0)
+
+
+def test_truncated_backprop_gives_the_same_loss_as_whole_episodes():
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    images, missions = _frames(4)
+    cells = policy.prepare(images)
+    data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
+                    starts=np.array([0, 5, 7, 12]), missions=missions[:3], games=np.full(3, 2))  # fmt: skip
+    batch = data.batch(np.arange(3))
+    assert batch[2].sum() == 12 and batch[0].shape[:2] == (3, 5)
+    with torch.no_grad():
+        whole = episode_loss(policy, *batch, tbptt=32)
+        cut = episode_loss(policy, *batch, tbptt=2)
+    assert whole[1] == cut[1] == 12
+    assert whole[0] == pytest.approx(cut[0], rel=1e-5)
+
+
+def test_env_policy_resets_each_worlds_state_at_its_episode_start():
+    import gymnasium as gym
+
+    from visgail.env.registry import GAMES
+
+    torch.manual_seed(0)
+    agent = MissionEnvPolicy(MissionPolicy(MissionPolicyConfig(memory=8), discrete=True), seed=0)
+    env = gym.make_vec(GAMES[1], num_envs=3, vectorization_mode="vector_entry_point", obs_type="image",
+                       action_type="discrete", max_steps=2)  # fmt: skip
+    env.reset(seed=0)
+    every = np.arange(3)
+    env.step(agent.act(env, every))
+    assert agent.hidden.abs().sum() > 0
+    env.step(agent.act(env, every))  # the cap: every world starts a new episode
+    before = agent.hidden.clone()
+    agent.act(env, every[:1])
+    assert not torch.equal(agent.hidden[0], before[0])  # world 0 stepped from a zero state ...
+    assert torch.equal(agent.hidden[1:], before[1:])  # ... the others untouched
+    env.close()
+
+
+def test_dagger_episodes_are_labelled_by_the_expert_and_skip_excluded_layouts():
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    config = MissionBCConfig(dagger_envs=4, dagger_steps=6)
+    gen = torch.Generator().manual_seed(0)
+    eps = dagger_episodes(policy, 8, config, seed=3, gen=gen)
+    assert eps.lengths.sum() == 24 and len(eps.cells) == 24 and eps.actions.dtype == torch.int64
+    banned = {m for m in eps.missions[:2]}
+    some = dagger_episodes(policy, 8, config, seed=3, gen=torch.Generator().manual_seed(0),
+                           exclude=lambda lay: lay.mission in banned)  # fmt: skip
+    assert not banned & set(some.missions) and some.lengths.sum() < 24
+
+
+def test_mirrored_missions_name_the_mirrored_target():
+    for m in set(game_missions(8, 100)):
+        x, y = map(int, m.removeprefix("Go to ").split(","))
+        assert mirror_mission(8, m, flip_x=True, flip_y=False) == f"Go to {9 - x},{y}"
+        assert mirror_mission(8, m, flip_x=True, flip_y=True) == f"Go to {9 - x},{9 - y}"
+    for name, (x, y) in CORNERS.items():
+        mirrored = mirror_mission(7, f"Go to {name}", flip_x=True, flip_y=True).removeprefix("Go to ")
+        assert CORNERS[mirrored] == (9 - x, 9 - y)
+    assert mirror_mission(11, "Go to the west half", flip_x=True, flip_y=False) == "Go to the east half"
+    assert mirror_mission(6, "Go to 2 tiles left, 1 tile up from Goal0", flip_x=True, flip_y=True) == (
+        "Go to 2 tiles right, 1 tile down from Goal0"
+    )
+    for game in GAME_CLASSES:  # every mirror image is a mission of the game, and flips undo themselves
+        known = set(game_missions(game, 2000))
+        for m in set(game_missions(game, 100)):
+            for fx, fy in ((True, False), (False, True), (True, True)):
+                mm = mirror_mission(game, m, flip_x=fx, flip_y=fy)
+                assert mm in known and mirror_mission(game, mm, flip_x=fx, flip_y=fy) == m

@@ -1,0 +1,255 @@
+"""Behavioural cloning of ``MissionPolicy`` on whole episodes, and DAgger rounds (issue 10).
+
+Data are ``Episodes``: every frame already pooled to cell colours (``MissionPolicy.prepare``,
+done once), the action taken, and per episode its mission. ``train_bc`` runs epochs of
+minibatches of whole episodes (episodes of similar length batched together, padding
+masked out), the recurrent state carried along each episode and cut every ``tbptt``
+steps (truncated backpropagation through time: the state goes on, its gradient stops);
+the loss is the mean negative log-likelihood of the demonstrated actions.
+
+``MissionEnvPolicy`` runs the policy in a vector env: it keeps one hidden state per
+world and zeroes it whenever that world starts an episode (``World.steps == 0``: reset,
+or the vector env's reset of a finished world in the same step). ``dagger_episodes``
+rolls it out and labels every visited state with the noise-free expert
+(``visgail.env.expert.heading_actions``): those labels are expert queries.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+from visgail.env.datasets import ExpertDataset
+from visgail.env.expert import find_world, heading_actions
+from visgail.env.games import Layout
+from visgail.env.registry import GAMES
+from visgail.learn.evaluate import EnvPolicy, sample_actions
+from visgail.learn.mission_policy import MissionPolicy
+
+
+@dataclass(frozen=True)
+class MissionBCConfig:
+    """Training settings (ours)."""
+
+    epochs: int = 10
+    """Passes over the demonstrations."""
+    batch_episodes: int = 8
+    """Episodes per Adam step."""
+    tbptt: int = 32
+    """Steps between two cuts of the recurrent state's gradient."""
+    lr: float = 1e-3
+    """Adam learning rate."""
+    dagger_rounds: int = 1
+    """DAgger rounds after BC (the DAgger row only)."""
+    dagger_envs: int = 32
+    """Worlds per game rolled out in a DAgger round."""
+    dagger_steps: int = 48
+    """Steps of each DAgger rollout (finished worlds start new episodes)."""
+    dagger_epochs: int = 3
+    """Epochs over the aggregated data after each DAgger round."""
+
+    def __post_init__(self) -> None:
+        for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not (self.lr > 0):
+            raise ValueError(f"lr must be > 0, got {self.lr!r}")
+
+
+@dataclass
+class Episodes:
+    """``E`` episodes, frames stacked: ``cells`` ``(N, 3, 10, 10)`` float32, ``actions``
+    ``(N,)`` int64 or ``(N, 2)`` float32, ``starts`` ``(E + 1,)`` (episode ``e`` is rows
+    ``starts[e]:starts[e + 1]``), ``missions`` ``E`` strings, ``games`` ``(E,)``."""
+
+    cells: torch.Tensor
+    actions: torch.Tensor
+    starts: np.ndarray
+    missions: list[str]
+    games: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.missions)
+
+    @property
+    def lengths(self) -> np.ndarray:
+        return np.diff(self.starts)
+
+    @classmethod
+    def from_dataset(cls, ds: ExpertDataset, keep: Sequence[int], policy: MissionPolicy) -> Episodes:
+        """Trajectories ``keep`` of an image dataset (frames pooled by ``policy.prepare``)."""
+        rows = np.concatenate([np.arange(ds.episode_starts[i], ds.episode_starts[i + 1]) for i in keep])
+        with torch.no_grad():
+            cells = torch.cat([policy.prepare(torch.from_numpy(ds.observations[rows[a : a + 4096]]))
+                               for a in range(0, len(rows), 4096)])  # fmt: skip
+        lengths = np.array([ds.lengths[i] for i in keep])
+        return cls(
+            cells=cells,
+            actions=torch.from_numpy(ds.actions[rows]),
+            starts=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+            missions=[ds.missions[i] for i in keep],
+            games=np.full(len(keep), ds.meta.game, dtype=np.int64),
+        )
+
+    @classmethod
+    def concat(cls, parts: Sequence[Episodes]) -> Episodes:
+        lengths = np.concatenate([p.lengths for p in parts])
+        return cls(
+            cells=torch.cat([p.cells for p in parts]),
+            actions=torch.cat([p.actions for p in parts]),
+            starts=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
+            missions=[m for p in parts for m in p.missions],
+            games=np.concatenate([p.games for p in parts]),
+        )
+
+    def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list[str]]:
+        """Episodes ``index`` padded to the longest: ``cells (B, T, 3, 10, 10)``,
+        ``actions (B, T[, 2])``, ``mask (B, T)`` bool, ``missions``."""
+        lengths = self.lengths[index]
+        b, t = len(index), int(lengths.max())
+        cells = self.cells.new_zeros(b, t, *self.cells.shape[1:])
+        actions = self.actions.new_zeros(b, t, *self.actions.shape[1:])
+        mask = torch.zeros(b, t, dtype=torch.bool)
+        for j, e in enumerate(index):
+            a, n = self.starts[e], lengths[j]
+            cells[j, :n], actions[j, :n], mask[j, :n] = self.cells[a : a + n], self.actions[a : a + n], True
+        return cells, actions, mask, [self.missions[e] for e in index]
+
+
+def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[np.ndarray]:
+    """Episodes in batches of ``size`` of similar length (little padding), batches shuffled."""
+    order = np.lexsort((rng.random(len(lengths)), lengths))
+    batches = [order[a : a + size] for a in range(0, len(order), size)]
+    return [batches[i] for i in rng.permutation(len(batches))]
+
+
+def episode_loss(policy: MissionPolicy, cells, actions, mask, missions, tbptt: int, opt=None) -> tuple[float, int]:
+    """Mean negative log-likelihood of a padded batch, in chunks of ``tbptt`` steps (an
+    Adam step per chunk when ``opt`` is given). Returns (summed NLL, valid steps)."""
+    b, t = mask.shape
+    hidden = policy.initial_state(b)
+    mission = policy.read(missions)
+    total, count = 0.0, int(mask.sum())
+    for a in range(0, t, tbptt):
+        z = min(a + tbptt, t)
+        m = None if mission is None else mission.repeat_interleave(z - a, dim=0)
+        feats = policy.frame_features(cells[:, a:z].flatten(0, 1), m).view(b, z - a, -1)
+        out, hidden = policy.decide(feats, hidden)
+        nll = -policy.distribution(out).log_prob(actions[:, a:z])  # (B, chunk)
+        loss = (nll * mask[:, a:z]).sum() / count
+        if opt is not None:
+            opt.zero_grad(set_to_none=True)
+            loss.backward()
+            opt.step()
+            hidden = hidden.detach()
+            if mission is not None and a + tbptt < t:
+                mission = policy.read(missions)  # its graph was freed by the step
+        total += float(loss.detach()) * count
+    return total, count
+
+
+def train_bc(
+    policy: MissionPolicy,
+    data: Episodes,
+    config: MissionBCConfig,
+    *,
+    epochs: int,
+    opt: torch.optim.Optimizer,
+    rng: np.random.Generator,
+    history: list[dict],
+    phase: str,
+    bar=None,
+) -> None:
+    """``epochs`` passes over ``data``; appends ``{"epoch", "phase", "episodes", "samples",
+    "train_loss"}`` to ``history`` per epoch."""
+    policy.train()
+    for _ in range(epochs):
+        total, count = 0.0, 0
+        for index in _batches(data.lengths, config.batch_episodes, rng):
+            s, c = episode_loss(policy, *data.batch(index), config.tbptt, opt)
+            total, count = total + s, count + c
+        history.append({"epoch": len(history), "phase": phase, "episodes": len(data), "samples": count,
+                        "train_loss": total / count})  # fmt: skip
+        if bar is not None:
+            bar.update(1)
+            bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(data))
+    policy.eval()
+
+
+class MissionEnvPolicy(EnvPolicy):
+    """``MissionPolicy`` as a ``visgail.learn.evaluate.EnvPolicy`` (frames and missions from
+    the env's world, one hidden state per world, zeroed as each episode starts; samples
+    from a generator seeded by ``seed``)."""
+
+    def __init__(self, policy: MissionPolicy, *, deterministic: bool = False, seed: int = 0) -> None:
+        self.policy, self.deterministic = policy, deterministic
+        self.gen = torch.Generator().manual_seed(seed)
+        self.hidden: torch.Tensor | None = None
+
+    @torch.no_grad()
+    def act(self, env, index: np.ndarray) -> np.ndarray:
+        world = find_world(env)
+        if self.hidden is None or len(self.hidden) != world.num_worlds:
+            self.hidden = self.policy.initial_state(world.num_worlds)
+        self.hidden[index[world.steps[index] == 0]] = 0.0
+        images = torch.from_numpy(world.images(index))
+        dist, h = self.policy(images, [world.missions[i] for i in index], self.hidden[index])
+        self.hidden[index] = h
+        act = sample_actions(dist, self.policy.discrete, deterministic=self.deterministic, gen=self.gen)
+        return act.numpy().astype(np.int64 if self.policy.discrete else np.float32)
+
+
+@torch.no_grad()
+def dagger_episodes(
+    policy: MissionPolicy,
+    game: int,
+    config: MissionBCConfig,
+    *,
+    seed: int,
+    gen: torch.Generator,
+    exclude: Callable[[Layout], bool] | None = None,
+) -> Episodes:
+    """Roll ``policy`` for ``config.dagger_steps`` steps in ``config.dagger_envs`` worlds of
+    ``game`` (reset with ``seed``) and return the visited states as episodes (each from
+    its start; the last of each world may be cut off), labelled by the noise-free expert;
+    episodes whose layout ``exclude`` flags (held-out missions) are left out."""
+    env = gym.make_vec(GAMES[game], num_envs=config.dagger_envs, vectorization_mode="vector_entry_point",
+                       obs_type="image", action_type="discrete" if policy.discrete else "continuous")  # fmt: skip
+    env.reset(seed=seed)
+    world = find_world(env)
+    agent = MissionEnvPolicy(policy)
+    agent.gen = gen
+    every = np.arange(config.dagger_envs)
+    episode = np.arange(config.dagger_envs)  # the episode id each world is in
+    next_id = config.dagger_envs
+    cells, labels, ids, missions, dropped = [], [], [], {}, set()
+    for _ in range(config.dagger_steps):
+        for w in every:
+            if int(episode[w]) not in missions:
+                missions[int(episode[w])] = world.missions[w]
+                if exclude is not None and exclude(world.layouts[w]):
+                    dropped.add(int(episode[w]))
+        cells.append(policy.prepare(torch.from_numpy(world.images())))
+        labels.append(heading_actions(world))
+        ids.append(episode.copy())
+        _, _, terminated, truncated, _ = env.step(agent.act(env, every))
+        for w in np.nonzero(terminated | truncated)[0]:
+            episode[w], next_id = next_id, next_id + 1
+    env.close()
+    ids = np.concatenate(ids)
+    order = np.argsort(ids, kind="stable")  # group by episode, keeping time order
+    order = order[~np.isin(ids[order], list(dropped))]
+    kept = np.unique(ids[order])
+    counts = np.bincount(ids[order])[kept]
+    return Episodes(
+        cells=torch.cat(cells)[torch.from_numpy(order)],
+        actions=torch.from_numpy(np.concatenate(labels)[order]),
+        starts=np.concatenate([[0], np.cumsum(counts)]).astype(np.int64),
+        missions=[missions[int(e)] for e in kept],
+        games=np.full(len(kept), game, dtype=np.int64),
+    )

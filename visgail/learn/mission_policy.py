@@ -1,0 +1,181 @@
+"""One recurrent policy for all 11 games from the image and the mission text (issue 10).
+
+Beyond the paper: the paper trains one image network per game; notebook 06's multi-task
+agent (``visgail.learn.multitask``) reads a hand-built task vector. This one reads only
+what a person playing would have: the frame, the mission string and its own memory.
+``MissionPolicy.forward(images, missions, hidden)`` takes exactly those.
+
+Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
+``visgail.learn.keypoints``), per frame ``(B, 53, 53, 3)`` uint8:
+
+1. cells: the frame average-pooled to 10x10 cell colours (``CellKeypointEncoder.prepare``),
+   each with its cell's ``(x, y)`` -> FC(``cell_hidden``)-LeakyReLU per cell;
+2. FiLM (Perez et al. 2018): the mission (``visgail.learn.mission.MissionEncoder``, a GRU
+   over word embeddings) gives a scale and shift per feature, ``h <- LeakyReLU(W h *
+   (1 + gamma(m)) + beta(m))``, the same for every cell, so the mission decides what the
+   score maps light up ("the Water tiles", "cell 2,9", "the north half");
+   ``conditioning="concat"`` skips this (the mission joins at step 4 only) and ``"none"``
+   reads no mission at all (the paper's input);
+3. ``keypoints`` score maps over the cells, summarised by
+   ``visgail.learn.keypoints.map_features`` (keypoint, presence, nearest instances);
+4. [summaries, mission] -> FC(``mix_hidden``)-LeakyReLU -> GRU(``memory``), whose state
+   carries what the frame does not show (Game 2's visited goals, Game 4's corner);
+   ``memory=0`` drops it;
+5. [step 4's features, GRU output] -> ``visgail.learn.nets.trunk`` -> a categorical over the
+   4 moves or a Gaussian over the 2-D move (``action_distribution``).
+
+Hidden state: ``(B, memory)`` float32, zeros at an episode's start (``initial_state``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+from torch.distributions import Distribution
+
+from visgail.learn.keypoints import CellKeypointEncoder, map_features
+from visgail.learn.mission import MissionEncoder
+from visgail.learn.nets import action_distribution, trunk
+
+CONDITIONINGS: tuple[str, ...] = ("film", "concat", "none")
+
+
+@dataclass(frozen=True)
+class MissionPolicyConfig:
+    """Network sizes (ours; the paper has no such agent)."""
+
+    keypoints: int = 16
+    """Score maps over the cells."""
+    cell_hidden: int = 32
+    """Per-cell feature width (the FiLM-modulated layer)."""
+    nearest_beta: float = 3.0
+    """Distance penalty per cell of the nearest-instance summaries (0: none)."""
+    normalise_maps: bool = True
+    """Standardise each score map over the cells (zero mean, unit std) before its
+    softmaxes: a thing in one cell of 100 then stands ~10 std out from the start, so every
+    keypoint locates *something* at initialisation. Without it the random maps are flat,
+    every keypoint sits near the centre whatever the frame, and BC sits at the uniform
+    policy's loss for many epochs. Presences read the raw scores."""
+    anchors: int = 4
+    """Maps whose keypoints anchor the nearest-instance summaries (the first ``anchors``;
+    all ``keypoints`` would cost ``keypoints / anchors`` times as much)."""
+    embed: int = 32
+    """Word embedding width."""
+    mission_hidden: int = 128
+    """Width of the mission GRU."""
+    mix_hidden: int = 256
+    """Width of the FC layer over the map summaries and the mission."""
+    memory: int = 16
+    """Width of the GRU over time steps; 0: no memory (the ablation). Small on purpose: with
+    100 demonstrations a game, a 128-wide GRU learned to recognise each demonstration and
+    replay its actions (Game 1 alone, 2,000 Adam steps: training NLL 0.018, 28% success on
+    fresh layouts; 16 wide: 99%; none: 100%)."""
+    conditioning: str = "film"
+    """How the mission enters: ``"film"``, ``"concat"`` (beside the map summaries only) or
+    ``"none"`` (image only, the paper's input)."""
+    log_std_init: float = -0.5
+    """Initial log-std of the Gaussian (continuous actions)."""
+
+    def __post_init__(self) -> None:
+        if self.conditioning not in CONDITIONINGS:
+            raise ValueError(f"unknown conditioning {self.conditioning!r}: choose one of {list(CONDITIONINGS)}")
+        for name in ("keypoints", "anchors", "cell_hidden", "embed", "mission_hidden", "mix_hidden"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if self.anchors > self.keypoints:
+            raise ValueError(f"anchors must be <= keypoints ({self.keypoints}), got {self.anchors!r}")
+        if self.memory < 0:
+            raise ValueError(f"memory must be >= 0 (0: no memory), got {self.memory!r}")
+
+
+class MissionPolicy(nn.Module):
+    """``forward(images, missions, hidden) -> (distribution, hidden)`` (see the module docstring)."""
+
+    def __init__(self, config: MissionPolicyConfig = MissionPolicyConfig(), *, discrete: bool) -> None:
+        super().__init__()
+        c = self.config = config
+        self.discrete = discrete
+        self.act_dim = 4 if discrete else 2
+        self.cells = CellKeypointEncoder(keypoints=1)  # its pooling and cell grid only
+        self.register_buffer("grid", torch.stack([self.cells.grid_x, self.cells.grid_y], dim=1), persistent=False)
+        self.cell_in = nn.Linear(3 + 2, c.cell_hidden)
+        self.cell_mid = nn.Linear(c.cell_hidden, c.cell_hidden)
+        self.scores = nn.Linear(c.cell_hidden, c.keypoints)
+        self.mission = MissionEncoder(embed=c.embed, hidden=c.mission_hidden) if c.conditioning != "none" else None
+        self.film = nn.Linear(c.mission_hidden, 2 * c.cell_hidden) if c.conditioning == "film" else None
+        per_map = 3 + (2 * c.anchors if c.nearest_beta > 0 else 0)
+        mix_in = c.keypoints * per_map + (c.mission_hidden if self.mission is not None else 0)
+        self.mix = nn.Sequential(nn.Linear(mix_in, c.mix_hidden), nn.LeakyReLU())
+        self.memory = nn.GRU(c.mix_hidden, c.memory, batch_first=True) if c.memory else None
+        self.head = trunk(c.mix_hidden + c.memory, self.act_dim)
+        log_std = torch.full((self.act_dim,), float(c.log_std_init))
+        if discrete:
+            self.register_buffer("log_std", log_std)
+        else:
+            self.log_std = nn.Parameter(log_std)
+
+    # -- pieces ----------------------------------------------------------------------
+    def prepare(self, images: torch.Tensor) -> torch.Tensor:
+        """``(N, 53, 53, 3)`` uint8 -> ``(N, 3, 10, 10)`` cell colours (parameter-free)."""
+        return self.cells.prepare(images)
+
+    def initial_state(self, batch: int) -> torch.Tensor:
+        """``(batch, memory)`` zeros: the hidden state at an episode's start."""
+        return torch.zeros(batch, self.config.memory)
+
+    def read(self, missions: Sequence[str]) -> torch.Tensor | None:
+        """``(B, mission_hidden)`` mission features, or None when the policy reads none."""
+        return None if self.mission is None else self.mission(list(missions))
+
+    def frame_features(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames and ``(N, mission_hidden)`` mission features
+        (or None) -> ``(N, mix_hidden)``: steps 1-4 before the memory."""
+        n = cells.shape[0]
+        x = torch.cat([cells.flatten(2).transpose(1, 2), self.grid.expand(n, -1, -1)], dim=2)  # (N, C, 5)
+        h = self.cell_mid(F.leaky_relu(self.cell_in(x)))  # (N, C, cell_hidden)
+        if self.film is not None:
+            gamma, beta = self.film(mission).unsqueeze(1).chunk(2, dim=2)
+            h = h * (1.0 + gamma) + beta
+        raw = self.scores(F.leaky_relu(h)).transpose(1, 2).contiguous()  # (N, K, C)
+        logits = raw
+        if self.config.normalise_maps:
+            logits = (raw - raw.mean(-1, keepdim=True)) / (raw.std(-1, keepdim=True) + 1e-3)
+        maps, _ = map_features(logits, self.grid, self.config.nearest_beta, self.config.anchors)
+        presence = raw.logsumexp(-1)
+        feats = [maps.flatten(1), presence] + ([mission] if mission is not None else [])
+        return self.mix(torch.cat(feats, dim=1))
+
+    def decide(self, feats: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """``(B, T, mix_hidden)`` features of ``T`` consecutive steps and ``(B, memory)``
+        state before them -> ``(B, T, act_dim)`` head outputs and the state after them."""
+        if self.memory is None:
+            return self.head(feats), hidden
+        out, h = self.memory(feats, hidden.unsqueeze(0))
+        return self.head(torch.cat([feats, out], dim=2)), h[0]
+
+    def distribution(self, out: torch.Tensor) -> Distribution:
+        """Head outputs ``(..., act_dim)`` as the action distribution."""
+        return action_distribution(out, self.discrete, self.log_std)
+
+    # -- one step ----------------------------------------------------------------------
+    def forward(
+        self, images: torch.Tensor, missions: Sequence[str], hidden: torch.Tensor | None
+    ) -> tuple[Distribution, torch.Tensor]:
+        """One step of ``B`` worlds: ``images`` ``(B, 53, 53, 3)`` uint8 (or prepared
+        ``(B, 3, 10, 10)``), ``missions`` ``B`` strings, ``hidden`` ``(B, memory)`` (None:
+        zeros) -> (action distribution over ``B``, the new ``(B, memory)`` state)."""
+        b = images.shape[0]
+        if isinstance(missions, str) or len(missions) != b:
+            got = "one str" if isinstance(missions, str) else f"{len(missions)} missions"
+            raise ValueError(f"missions must be a sequence of {b} strings, one per image, got {got}")
+        if hidden is None:
+            hidden = self.initial_state(b)
+        if tuple(hidden.shape) != (b, self.config.memory):
+            raise ValueError(f"hidden must have shape ({b}, {self.config.memory}), got {tuple(hidden.shape)}")
+        cells = images if self.cells.is_prepared(images) else self.prepare(images)
+        out, hidden = self.decide(self.frame_features(cells, self.read(missions)).unsqueeze(1), hidden)
+        return self.distribution(out[:, 0]), hidden

@@ -1,0 +1,294 @@
+"""The all-games study (issue 10, notebook 08): one ``MissionPolicy`` for the 11 games,
+trained on 100 demonstrations per game with some missions held out, evaluated per game.
+
+Held-out missions (``HELDOUT``): no demonstration has one; every evaluation reports them
+apart. Game 8: 20 of the 100 target cells, two in every row and every column (so every
+digit is still read in both places in training); Game 6: 8 of the 36 offsets ``(dx,
+dy)``, ``(+-1, +-2)`` and ``(+-3, +-1)``; Game 2: the order Goal2, Goal0, Goal1 (one of
+six).
+``mission_key`` reads a layout's key from its structured fields.
+
+``run_all_games(variant, seed, action_type, budget)`` trains one agent (``VARIANTS``:
+the full agent and the three ablations; ``"film"`` also runs the DAgger rounds after
+its BC, as a row of its own) and returns per game its success and steps against the
+noisy expert on the same layouts.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from gymnasium.utils import seeding
+from tqdm.auto import tqdm
+
+from visgail.env.constants import ACTION_TYPES, MAX_STEPS, Obj
+from visgail.env.datasets import expert_dataset
+from visgail.env.games import GAME_CLASSES, Layout, get_game
+from visgail.learn.augment import mirror_augment
+from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
+from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
+from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, train_bc
+from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
+from visgail.studies.results import choose_budget
+
+ALL_GAMES: tuple[int, ...] = tuple(sorted(GAME_CLASSES))
+
+
+def _flip(c: int) -> int:
+    return 9 - c
+
+
+_QUADRANT = ((0, 2), (1, 4), (2, 1), (3, 3), (4, 0))  # one cell per row and column of the top-left quarter
+HELDOUT: dict[int, frozenset] = {
+    2: frozenset({(2, 0, 1)}),
+    6: frozenset((sx * dx, sy * dy) for dx, dy in ((1, 2), (3, 1)) for sx in (1, -1) for sy in (1, -1)),
+    8: frozenset((fx(x), fy(y)) for x, y in _QUADRANT for fx in (int, _flip) for fy in (int, _flip)),
+}
+"""Per game, the mission keys (``mission_key``) kept out of training: each set is closed
+under the flips of ``visgail.learn.augment.mirror_augment``, so no mirror image of a
+training demonstration has a held-out mission."""
+DEMO_SEED_STRIDE: int = 1_000
+"""Seed ``s``'s demonstrations are drawn from layout seeds ``s * DEMO_SEED_STRIDE`` on."""
+DAGGER_SEED: int = 700_000
+"""Seed of the first DAgger layout."""
+
+
+def mission_key(game: int, layout: Layout) -> tuple | None:
+    """The part of ``layout``'s mission that ``HELDOUT`` selects on: Game 2's order of goal
+    indices, Game 6's offset ``(dx, dy)`` of the target from Goal0, Game 8's target cell;
+    None for the other games."""
+    ys, xs = np.nonzero(layout.region)
+    target = (int(xs[0]), int(ys[0]))
+    if game == 2:
+        where = {(x, y): o for o, x, y in layout.objects}
+        goals = (Obj.GOAL0, Obj.GOAL1, Obj.GOAL2)
+        return tuple(goals.index(where[c]) for c in (*layout.waypoints, target))
+    if game == 6:
+        g0 = next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
+        return (target[0] - g0[0], target[1] - g0[1])
+    if game == 8:
+        return target
+    return None
+
+
+def is_heldout(game: int, layout: Layout) -> bool:
+    """Whether ``layout``'s mission is one of ``HELDOUT[game]``."""
+    return game in HELDOUT and mission_key(game, layout) in HELDOUT[game]
+
+
+def layout_seeds(game: int, n: int, *, start: int, heldout: bool) -> list[int]:
+    """The first ``n`` seeds from ``start`` on whose layout (what ``MazeVectorEnv.reset``
+    draws for that seed) is held out (``heldout=True``) or not."""
+    g, seeds, s = get_game(game), [], start
+    while len(seeds) < n:
+        if is_heldout(game, g.sample(seeding.np_random(s)[0])) == heldout:
+            seeds.append(s)
+        s += 1
+    return seeds
+
+
+def demonstrations(
+    game: int,
+    n: int,
+    *,
+    action_type: str,
+    seed: int,
+    policy: MissionPolicy,
+    mirror: bool = False,
+    data_dir: str | None = None,
+) -> Episodes:
+    """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
+    first ``n`` such of ``expert_dataset`` drawn from layout seed ``seed * DEMO_SEED_STRIDE``
+    (its layout ``i`` has seed ``+ i``; ``n * 8 // 5`` are drawn, enough for the 20%
+    held out; cached in ``data_dir``, default ``visgail.paths.DATA``); with ``mirror``,
+    each with its three mirror images (``visgail.learn.augment.mirror_augment``): ``4 n``
+    episodes."""
+    start = seed * DEMO_SEED_STRIDE
+    draw = n if game not in HELDOUT else n * 8 // 5
+    ds = expert_dataset(
+        game, draw, obs_type="image", action_type=action_type, seed=start, directory=data_dir, progress=False
+    )
+    g = get_game(game)
+    keep = [i for i in range(draw) if not is_heldout(game, g.sample(seeding.np_random(start + i)[0]))][:n]
+    if len(keep) < n:
+        raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
+    if mirror:
+        ds, keep = mirror_augment(ds), [k * draw + i for k in range(4) for i in keep]
+    return Episodes.from_dataset(ds, keep, policy)
+
+
+@dataclass(frozen=True)
+class AllGamesBudget:
+    """Sizes of one ``run_all_games`` run."""
+
+    n_demos: int = 100
+    """Demonstrations per game (the paper's count)."""
+    n_eval: int = 500
+    """Fresh layouts per game (and held-out layouts per game that has some)."""
+    eval_max_steps: int = MAX_STEPS
+    """Step cap of the evaluation episodes (the paper's 300; the quick budget's is short)."""
+    mirror: bool = True
+    """Train on every demonstration and its three mirror images (missions mirrored too)."""
+    bc: MissionBCConfig = MissionBCConfig()
+
+
+BUDGETS: dict[str, AllGamesBudget] = {
+    "full": AllGamesBudget(),
+    "quick": AllGamesBudget(
+        n_demos=5,
+        n_eval=8,
+        eval_max_steps=20,
+        bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1),
+    ),
+}
+
+VARIANTS: dict[str, MissionPolicyConfig] = {
+    "film": MissionPolicyConfig(),
+    "no_memory": MissionPolicyConfig(memory=0),
+    "concat": MissionPolicyConfig(conditioning="concat"),
+    "image_only": MissionPolicyConfig(conditioning="none"),
+}
+"""The agent (FiLM + memory) and its ablations; ``"film"`` also gets the DAgger row."""
+
+
+def _expert_eval(game: int, seeds: tuple[int, ...], action_type: str, seed: int, max_steps: int, cache: dict) -> dict:
+    key = (game, seeds, action_type, seed, max_steps)
+    if key not in cache:
+        kw = dict(obs_type="image", action_type=action_type, seed=list(seeds), max_steps=max_steps)
+        cache[key] = evaluate(expert_policy(seed=seed), game, len(seeds), **kw).to_dict()
+    return cache[key]
+
+
+def evaluate_games(
+    policy: MissionPolicy,
+    games,
+    n: int,
+    *,
+    seed: int,
+    action_type: str,
+    heldout: bool = False,
+    max_steps: int = MAX_STEPS,
+    expert_cache: dict | None = None,
+) -> dict[str, dict]:
+    """Per game (key: the game number as a string), the policy's ``EvalResult.to_dict`` on
+    ``n`` fresh layouts (seeds from ``EVAL_SEED`` whose missions are held out if
+    ``heldout``, else not; only the games with held-out missions when ``heldout``), with
+    ``expert`` (the noisy expert's on the same layouts, kept in ``expert_cache`` if given)
+    and ``ratio``: the policy's mean steps over the expert's. Actions are sampled, from
+    generators seeded by ``seed``; episodes end at ``max_steps``."""
+    cache = {} if expert_cache is None else expert_cache
+    out = {}
+    for g in games:
+        if heldout and g not in HELDOUT:
+            continue
+        seeds = tuple(layout_seeds(g, n, start=EVAL_SEED, heldout=heldout))
+        res = evaluate(MissionEnvPolicy(policy, seed=seed), g, n, obs_type="image", action_type=action_type,
+                       seed=list(seeds), max_steps=max_steps).to_dict()  # fmt: skip
+        exp = _expert_eval(g, seeds, action_type, seed, max_steps, cache)
+        out[str(g)] = {**res, "ratio": res["mean"] / exp["mean"], "expert": exp}
+    return out
+
+
+def run_all_games(
+    variant: str,
+    seed: int,
+    *,
+    action_type: str = "discrete",
+    budget: str | AllGamesBudget = "full",
+    games=ALL_GAMES,
+    data_dir: str | None = None,
+    save_dir: str | None = None,
+    progress: bool = False,
+) -> dict:
+    """Train one agent of ``variant`` on every game's demonstrations and evaluate it.
+
+    Returns ``variant``, ``seed``, ``action_type``, ``config`` and ``budget`` (dicts),
+    ``bc`` (``evaluate_games`` after BC), ``heldout`` (the same on held-out missions), for
+    ``"film"`` also ``dagger`` and ``dagger_heldout`` (after the DAgger rounds) and
+    ``expert_queries`` (DAgger's labels; 0 for the others); ``history`` (per epoch) and
+    ``cpu_s``. With ``save_dir``, the BC policy's weights go to ``save_dir/bc.pt`` (and
+    the DAgger policy's to ``dagger.pt``), readable by ``load_mission_policy``."""
+    if variant not in VARIANTS:
+        raise ValueError(f"unknown variant {variant!r}: choose one of {list(VARIANTS)}")
+    if action_type not in ACTION_TYPES:
+        raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
+    b = choose_budget(budget, BUDGETS)
+    games = tuple(games)
+    bad = [g for g in games if g not in GAME_CLASSES]
+    if bad or not games:
+        raise ValueError(f"unknown games {bad or games!r}: choose a non-empty subset of {list(ALL_GAMES)}")
+    start = time.process_time()
+    torch.manual_seed(seed)
+    rng, gen = np.random.default_rng([seed, 8]), torch.Generator().manual_seed(seed)
+    policy = MissionPolicy(VARIANTS[variant], discrete=action_type == "discrete")
+    data = Episodes.concat(
+        [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
+                        data_dir=data_dir) for g in games]
+    )  # fmt: skip
+    experts: dict = {}
+    kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
+    opt = torch.optim.Adam(policy.parameters(), lr=b.bc.lr)
+    history: list[dict] = []
+    dagger = variant == "film"
+    total = b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
+    with tqdm(total=total, desc=f"{variant} {action_type} seed {seed}", unit="epoch", disable=not progress) as bar:
+        train_bc(policy, data, b.bc, epochs=b.bc.epochs, opt=opt, rng=rng, history=history, phase="bc", bar=bar)
+        _save(policy, variant, save_dir, "bc")
+        out = {
+            "bc": evaluate_games(policy, games, b.n_eval, **kw),
+            "heldout": evaluate_games(policy, games, b.n_eval, heldout=True, **kw),
+            "expert_queries": 0,
+        }
+        if dagger:
+            demos = len(data.actions)
+            for r in range(b.bc.dagger_rounds):
+                new = [dagger_episodes(policy, g, b.bc, seed=DAGGER_SEED + 10_000 * r + 1_000 * g + seed, gen=gen,
+                                       exclude=lambda lay, g=g: is_heldout(g, lay)) for g in games]  # fmt: skip
+                data = Episodes.concat([data, *new])
+                train_bc(policy, data, b.bc, epochs=b.bc.dagger_epochs, opt=opt, rng=rng, history=history,
+                         phase=f"dagger{r + 1}", bar=bar)  # fmt: skip
+            _save(policy, variant, save_dir, "dagger")
+            out["dagger"] = evaluate_games(policy, games, b.n_eval, **kw)
+            out["dagger_heldout"] = evaluate_games(policy, games, b.n_eval, heldout=True, **kw)
+            out["expert_queries"] = int(len(data.actions) - demos)
+    return {
+        "variant": variant,
+        "seed": seed,
+        "action_type": action_type,
+        "config": asdict(VARIANTS[variant]),
+        "budget": asdict(b),
+        **out,
+        "history": history,
+        "cpu_s": time.process_time() - start,
+    }
+
+
+def _save(policy: MissionPolicy, variant: str, save_dir: str | None, name: str) -> None:
+    if save_dir is not None:
+        Path(save_dir).mkdir(parents=True, exist_ok=True)
+        state = {"state_dict": policy.state_dict(), "discrete": policy.discrete}
+        save_checkpoint(Path(save_dir) / f"{name}.pt", kind="mission_policy", state=state, config=VARIANTS[variant])
+
+
+def load_mission_policy(path: str | Path) -> MissionPolicy:
+    """The policy ``run_all_games(..., save_dir=...)`` saved at ``path`` (weights-only
+    loading; ``visgail.learn.checkpoint.CheckpointError`` for a foreign or damaged file)."""
+    ckpt = load_checkpoint(path, expect_kind="mission_policy")
+    policy = MissionPolicy(config_from_dict(MissionPolicyConfig, ckpt.config), discrete=bool(ckpt.state["discrete"]))
+    policy.load_state_dict(ckpt.state["state_dict"])
+    return policy.eval()
+
+
+def all_games_jobs(seeds, *, budget: str, variants=tuple(VARIANTS), action_types=ACTION_TYPES,
+                   run_root: str | None = None) -> list[dict]:  # fmt: skip
+    """``run_all_games`` keyword sets, one per (variant, action type, seed), weights saved
+    under ``run_root/<budget>/<variant>_<action type>/seed<s>`` if ``run_root``."""
+    return [
+        dict(variant=v, seed=s, action_type=a, budget=budget,
+             save_dir=None if run_root is None else str(Path(run_root) / budget / f"{v}_{a}" / f"seed{s}"))
+        for v in variants for a in action_types for s in seeds
+    ]  # fmt: skip
