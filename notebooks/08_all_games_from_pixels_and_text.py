@@ -1,0 +1,335 @@
+# ---
+# jupyter:
+#   jupytext:
+#     text_representation:
+#       extension: .py
+#       format_name: percent
+#       format_version: '1.3'
+#       jupytext_version: 1.19.6
+#   kernelspec:
+#     display_name: Python 3 (ipykernel)
+#     language: python
+#     name: python3
+# ---
+
+# %% [markdown]
+# # 08 · One policy for all 11 games, from pixels and the mission text
+#
+# Notebook 06's multi-task agent read a hand-built task vector: the game's one-hot, parsed
+# mission fields and the number of waypoints already passed, state that neither the picture
+# nor the mission shows. Here one policy plays all 11 games reading only **the frame, the raw
+# mission string and its own memory** (`visgail.learn.mission_policy.MissionPolicy`,
+# beyond the paper; its `forward(images, missions, hidden)` takes exactly those):
+#
+# - the mission: a word tokenizer whose vocabulary comes from the 11 games' mission texts,
+#   digits and marks split off (`"2,9"` is `2 , 9`), a word embedding and a GRU
+#   (`visgail.learn.mission`);
+# - the frame: pooled to the 10x10 cell grid, a per-cell layer whose features the mission
+#   scales and shifts (FiLM, BabyAI's design), then score maps summarised as keypoints,
+#   presences and nearest instances (`visgail.learn.keypoints.map_features`);
+# - memory: a 16-wide GRU over time steps, zeroed at every episode start, for what the frame
+#   does not show (Game 2's goals visited so far, Game 4's corner).
+#
+# Data: 100 noisy-expert demonstrations per game (1,100), none with a held-out mission, each
+# with its three mirror images, the mission text mirrored with it ("left" <-> "right",
+# "north" <-> "south", Game 8's cell; `visgail.learn.augment.mirror_augment`). BC on whole
+# episodes with truncated backpropagation through time (`visgail.learn.mission_bc`). The
+# DAgger row continues the same agent for one round of expert labels on its own rollouts and
+# counts those labels as expert queries.
+#
+# Held-out missions (`visgail.studies.all_games.HELDOUT`): 20 of Game 8's 100 target cells,
+# 8 of Game 6's 36 offsets, and Game 2's order Goal2, Goal0, Goal1; each set is closed under
+# the mirror flips, so no training image carries one. Per-game numbers are on 500 fresh
+# layouts whose missions were trained on; held-out numbers on 500 fresh layouts with
+# held-out missions only. Evaluation as in notebook 05: sampled actions, the 300-step cap
+# (a capped episode counts 300 steps), the noisy expert on the same layouts as the
+# reference. Intervals are 95% percentile bootstraps of the seed mean.
+#
+# Each (variant, action type, seed) is one `visgail.studies.all_games.run_all_games` call;
+# `visgail.studies.sweep.run_sweep` spreads them over `workers` processes and caches each
+# finished run under `runs/08_all_games_from_pixels_and_text/` (with its weights), so an
+# interrupted notebook resumes where it stopped.
+#
+# Outputs: `figures/08_*.png` and `results/08_all_games_from_pixels_and_text.json`.
+
+# %% tags=["parameters"]
+seed = 0  # first seed
+n_seeds = 5  # seeds of the agent, both action types (issue 10: at least 5)
+n_ablation_seeds = 2  # seeds of each ablation (discrete); see "Which runs get how many seeds"
+continuous = False  # also the agent with continuous moves (5 more runs; see "Continuous moves")
+quick = False  # tiny budgets (and 2 seeds) for the tests
+output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
+workers = 2  # processes for the sweep, one torch thread each
+
+# %%
+import time
+
+import gymnasium as gym
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+import torch
+from IPython.display import display
+from matplotlib.ticker import ScalarFormatter
+
+from visgail import paths
+from visgail.env.registry import GAMES
+from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.plots.beyond import plot_per_game
+from visgail.plots.frames import plot_game_gallery, save_figure, to_pixels
+from visgail.plots.widgets import record_rollout, rollout_viewer
+from visgail.studies.all_games import (
+    ALL_GAMES,
+    BUDGETS,
+    HELDOUT,
+    all_games_jobs,
+    load_mission_policy,
+    run_all_games,
+)
+from visgail.studies.gallery import save_json
+from visgail.studies.stats import ci_row, format_ci
+from visgail.studies.sweep import run_sweep
+
+torch.set_num_threads(1)
+NAME = "08_all_games_from_pixels_and_text"
+budget = "quick" if quick else "full"
+if quick:
+    n_seeds, n_ablation_seeds = min(n_seeds, 2), min(n_ablation_seeds, 2)
+SEEDS = list(range(seed, seed + n_seeds))
+ABLATION_SEEDS = list(range(seed, seed + n_ablation_seeds))
+ABLATIONS = {"no_memory": "without memory", "concat": "mission concatenated, no FiLM", "image_only": "image only"}
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+run_root = runs_dir / NAME
+B = BUDGETS[budget]
+timing = {}
+print(f"budget {budget!r}: {B.n_demos} demos a game, {B.bc.epochs} BC epochs, {B.n_eval} layouts a game; "
+      f"seeds {SEEDS}, ablation seeds {ABLATION_SEEDS}, {workers} worker(s)")  # fmt: skip
+
+# %% [markdown]
+# ## Which runs get how many seeds
+#
+# One run (BC on 4,400 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
+# agent one DAgger round with its evaluation) costs about 6 to 9 core-minutes on the machine
+# this notebook's committed run used (an Intel Xeon without AMX, about 2.7x slower on
+# matrix products than the earlier benchmarks' machine; README). **5 seeds:** the agent
+# (FiLM + memory), both action types, with its DAgger row (10 runs). **2 seeds, discrete:**
+# each ablation (6 runs), enough to see a game fall apart, not to rank close variants;
+# the issue asks for 5.
+
+# %%
+ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
+jobs = all_games_jobs(
+    SEEDS, budget=budget, variants=("film",), action_types=ACTION_TYPES, run_root=str(run_root / "runs")
+) + all_games_jobs(
+    ABLATION_SEEDS,
+    budget=budget,
+    variants=tuple(ABLATIONS),
+    action_types=("discrete",),
+    run_root=str(run_root / "runs"),
+)
+t0 = time.perf_counter()
+runs = run_sweep(run_all_games, jobs, cache_dir=run_root / "sweeps" / budget / "runs", workers=workers, desc="runs")
+timing["runs"] = round(time.perf_counter() - t0, 1)
+agent = {a: sorted((r for r in runs if r["variant"] == "film" and r["action_type"] == a), key=lambda r: r["seed"])
+         for a in ACTION_TYPES}  # fmt: skip
+
+
+def per_game_rows(rs, key, label):
+    # one row per (run, game): the per-seed numbers of evaluation ``key``
+    return [
+        {"variant": label, "seed": r["seed"], "game": int(g), "success_rate": e["success_rate"], "ratio": e["ratio"],
+         "steps": e["mean"], "expert_steps": e["expert"]["mean"]}
+        for r in rs for g, e in r[key].items()
+    ]  # fmt: skip
+
+
+METRICS = (("success", "success_rate"), ("ratio", "ratio"))
+
+
+def summary(rs, key):
+    # per game: success and ratio over seeds, as ci_row dicts
+    games = sorted({int(g) for r in rs for g in r[key]})
+    return {
+        str(g): {m: ci_row([r[key][str(g)][src] for r in rs]) for m, src in METRICS}
+        for g in games
+    }  # fmt: skip
+
+
+tables = {a: {k: summary(agent[a], k) for k in ("bc", "dagger", "heldout", "dagger_heldout")} for a in ACTION_TYPES}
+frame = pd.DataFrame(
+    [
+        {
+            "action": a,
+            "game": int(g),
+            "BC success": format_ci(t["bc"][g]["success"], 3),
+            "BC ratio": format_ci(t["bc"][g]["ratio"], 2),
+            "DAgger success": format_ci(t["dagger"][g]["success"], 3),
+            "DAgger ratio": format_ci(t["dagger"][g]["ratio"], 2),
+        }
+        for a, t in tables.items()
+        for g in t["bc"]
+    ]  # fmt: skip
+)
+frame
+
+# %% [markdown]
+# ## Success and steps per game, without and with DAgger
+#
+# Bars: seed means with 95% intervals, dots: seeds. The dashed line is the issue's 95%
+# target (success) and 1.2x (steps relative to the expert).
+
+# %%
+n_act = len(ACTION_TYPES)
+fig, axes = plt.subplots(2, n_act, figsize=(6 * n_act, 6.4), layout="constrained", squeeze=False)
+for j, a in enumerate(ACTION_TYPES):
+    rows = per_game_rows(agent[a], "bc", "BC (no expert queries)") + per_game_rows(
+        agent[a], "dagger", "+ 1 DAgger round"
+    )
+    plot_per_game(
+        rows, metric="success_rate", threshold=0.95, ax=axes[0, j], title=f"{a}: success, {B.n_eval} layouts a game"
+    )
+    plot_per_game(rows, metric="ratio", threshold=1.2, percent=False, ax=axes[1, j],
+                  ylabel="agent steps / expert steps", title=f"{a}: steps relative to the expert")  # fmt: skip
+    axes[1, j].set_yscale("log")
+    axes[1, j].yaxis.set_major_formatter(ScalarFormatter())
+    axes[1, j].yaxis.set_minor_formatter(ScalarFormatter())
+save_figure(fig, figures_dir / "08_per_game.png")
+plt.show()
+
+# %% [markdown]
+# ## Held-out missions
+#
+# The same agents on missions no demonstration had: Game 2's held-out order, Game 6's
+# held-out offsets, Game 8's held-out cells. The target is 90% success.
+
+# %%
+fig, axes = plt.subplots(1, n_act, figsize=(5 * n_act, 3.2), layout="constrained", squeeze=False)
+for ax, a in zip(axes[0], ACTION_TYPES):
+    rows = (
+        per_game_rows(agent[a], "bc", "trained missions (BC)")
+        + per_game_rows(agent[a], "heldout", "held-out missions (BC)")
+        + per_game_rows(agent[a], "dagger_heldout", "held-out missions (DAgger)")
+    )
+    plot_per_game([r for r in rows if r["game"] in HELDOUT], threshold=0.9, ax=ax, title=f"{a}: held-out missions")
+save_figure(fig, figures_dir / "08_heldout.png")
+plt.show()
+pd.DataFrame(
+    [{"action": a, "game": int(g), "held-out success (BC)": format_ci(tables[a]["heldout"][g]["success"], 3),
+      "held-out ratio (BC)": format_ci(tables[a]["heldout"][g]["ratio"], 2),
+      "held-out success (DAgger)": format_ci(tables[a]["dagger_heldout"][g]["success"], 3)}
+     for a in ACTION_TYPES for g in tables[a]["heldout"]]
+)  # fmt: skip
+
+# %% [markdown]
+# ## Ablations: memory, FiLM, the mission itself
+#
+# Discrete moves, BC only, seeds as above. "image only" is the paper's input: the frame
+# without the mission, which cannot tell Game 7's four corners or Game 8's cells apart.
+
+# %%
+ablation = {v: sorted((r for r in runs if r["variant"] == v), key=lambda r: r["seed"]) for v in ABLATIONS}
+rows = per_game_rows([r for r in agent["discrete"] if r["seed"] in ABLATION_SEEDS], "bc", "agent (FiLM + memory)")
+for v, label in ABLATIONS.items():
+    rows += per_game_rows(ablation[v], "bc", label)
+fig = plot_per_game(rows, metric="success_rate", threshold=0.95,
+                    title=f"discrete, seeds {ABLATION_SEEDS}: success per game")  # fmt: skip
+fig.set_size_inches(11, 3.4)
+save_figure(fig, figures_dir / "08_ablations.png")
+plt.show()
+
+# %% [markdown]
+# ## A rollout per game
+#
+# Seed 0's discrete BC agent on one fresh layout per game (layout seed 2,000,000 + game),
+# sampled actions. The widget steps through each episode with its mission; the figure shows
+# the first frame and the path walked.
+
+# %%
+policy = load_mission_policy(run_root / "runs" / budget / "film_discrete" / f"seed{seed}" / "bc.pt")
+gallery = {}
+for g in ALL_GAMES:
+    env = gym.make(GAMES[g], obs_type="image", action_type="discrete", render_mode="rgb_array")
+    actor = MissionEnvPolicy(policy, seed=seed)
+    gallery[g] = record_rollout(env, lambda e, a=actor: a.act(e, np.arange(1))[0], seed=2_000_000 + g, max_steps=60)
+    env.close()
+fig = plot_game_gallery(
+    [r.frames[0] for r in gallery.values()],
+    [
+        f"{g}: {r.mission}\n{len(r.actions)} steps, {'success' if r.success else 'not reached'}"
+        for g, r in gallery.items()
+    ],
+)
+for ax, r in zip(fig.axes, gallery.values()):
+    path = to_pixels(r.positions, r.frames.shape[1])
+    ax.plot(path[:, 0], path[:, 1], color="white", linewidth=1.6, alpha=0.9)
+    ax.plot(path[-1, 0], path[-1, 1], "o", color="white", markersize=4)
+save_figure(fig, figures_dir / "08_gallery.png")
+plt.show()
+display(rollout_viewer(gallery[2]))
+
+# %% [markdown]
+# ## Continuous moves
+#
+# The committed run trains the discrete agent only (`continuous = False`). In this session's
+# first full sweep the continuous agent (same network, a Gaussian head, BC on the same 4,400
+# episodes, 10 epochs) had not learned: seed 0's BC policy reached Game 1's goal on 22% of 50
+# fresh layouts (49x the expert's steps), Game 2 on 0%, Game 4 on 32%, Game 9 on 62%, and its
+# capped episodes made the evaluation itself too long for the notebook's budget. The same
+# network on Games 1 and 5 alone reached 100% on both (1.25x) after 900 Adam steps, so the
+# multi-game continuous regression needs a longer or a different training, which is left open.
+# `continuous = True` runs it as it stands.
+
+# %% [markdown]
+# ## Targets and the results file
+
+# %%
+bc_d = tables["discrete"]["bc"]
+targets = {}
+for a in ACTION_TYPES:
+    t = tables[a]
+    targets[a] = {
+        "success_95_every_game": all(t["bc"][g]["success"]["mean"] >= 0.95 for g in t["bc"]),
+        "ratio_1.2_every_game": all(t["bc"][g]["ratio"]["mean"] <= 1.2 for g in t["bc"]),
+        "heldout_90": all(t["heldout"][g]["success"]["mean"] >= 0.9 for g in t["heldout"]),
+        "games_at_95": sorted(int(g) for g in t["bc"] if t["bc"][g]["success"]["mean"] >= 0.95),
+        "games_at_1.2": sorted(int(g) for g in t["bc"] if t["bc"][g]["ratio"]["mean"] <= 1.2),
+    }
+print(pd.DataFrame(targets).T.to_string())
+
+
+def entries(t):
+    # per game: bc, dagger, heldout (and dagger_heldout) where they apply
+    return {g: {k: t[k][g] for k in ("bc", "dagger", "heldout", "dagger_heldout") if g in t[k]} for g in t["bc"]}
+
+
+results = {
+    "notebook": NAME,
+    "parameters": {
+        "seed": seed,
+        "n_seeds": n_seeds,
+        "n_ablation_seeds": n_ablation_seeds,
+        "quick": quick,
+        "continuous": continuous,
+        "workers": workers,
+    },  # fmt: skip
+    "action_types": list(ACTION_TYPES),
+    "budget": budget,
+    "seeds": SEEDS,
+    "ablation_seeds": ABLATION_SEEDS,
+    "n_eval": B.n_eval,
+    "per_game_action_type": "discrete",
+    "per_game": entries(tables["discrete"]),
+    "per_game_by_action_type": {a: entries(tables[a]) for a in ACTION_TYPES},
+    "expert_queries": {
+        "bc": 0,
+        **{f"dagger_{a}": ci_row([r["expert_queries"] for r in agent[a]]) for a in ACTION_TYPES},
+    },
+    "heldout_missions": {str(g): sorted(list(k) for k in keys) for g, keys in HELDOUT.items()},
+    "ablations": {v: summary(ablation[v], "bc") for v in ABLATIONS},
+    "targets": targets,
+    "config": {"policy": agent["discrete"][0]["config"], "budget": agent["discrete"][0]["budget"]},
+    "cpu_s": {f"{r['variant']}_{r['action_type']}_seed{r['seed']}": round(r["cpu_s"], 1) for r in runs},
+    "timing_s": timing,
+}
+save_json(results, results_dir / f"{NAME}.json")
+print(f"wrote {results_dir / f'{NAME}.json'}; sweep wall time {timing['runs']} s")

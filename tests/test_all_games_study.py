@@ -1,0 +1,83 @@
+"""Issue 10's study: held-out missions, demonstrations, the run's shape, bad input, and a
+behavioural check that BC on the mission policy beats a random policy."""
+
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils import seeding
+
+from visgail.env.games import get_game
+from visgail.learn.augment import mirror_mission
+from visgail.learn.checkpoint import CheckpointError
+from visgail.learn.evaluate import evaluate, random_policy
+from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
+from visgail.learn.mission_policy import MissionPolicy
+from visgail.studies.all_games import (
+    HELDOUT,
+    demonstrations,
+    evaluate_games,
+    layout_seeds,
+    load_mission_policy,
+    mission_key,
+    run_all_games,
+)
+
+
+def test_heldout_sets_are_a_fifth_or_more_and_closed_under_the_flips():
+    assert len(HELDOUT[8]) >= 20 and len(HELDOUT[6]) >= 0.2 * 36 and len(HELDOUT[2]) == 1
+    assert all((9 - x, y) in HELDOUT[8] and (x, 9 - y) in HELDOUT[8] for x, y in HELDOUT[8])
+    assert all((-dx, dy) in HELDOUT[6] and (dx, -dy) in HELDOUT[6] for dx, dy in HELDOUT[6])
+    # Game 2's missions name goals only, which the flips leave as they are
+    assert all(mirror_mission(2, "Go to Goal2, then Goal0, then Goal1", flip_x=fx, flip_y=1) ==
+               "Go to Goal2, then Goal0, then Goal1" for fx in (0, 1))  # fmt: skip
+
+
+def test_layout_seeds_pick_held_out_layouts_and_demonstrations_avoid_them():
+    g = get_game(8)
+    seeds = layout_seeds(8, 30, start=123, heldout=True)
+    assert len(seeds) == 30 and all(mission_key(8, g.sample(seeding.np_random(s)[0])) in HELDOUT[8] for s in seeds)
+    policy = MissionPolicy(discrete=True)
+    demos = demonstrations(8, 20, action_type="discrete", seed=0, policy=policy, mirror=True)
+    assert len(demos) == 80
+    cells = {tuple(int(c) for c in m.removeprefix("Go to ").split(",")) for m in demos.missions}
+    assert not cells & HELDOUT[8]
+
+
+def test_bad_input_is_named_before_any_work():
+    with pytest.raises(ValueError, match="variant"):
+        run_all_games("lstm", 0)
+    with pytest.raises(ValueError, match="action_type"):
+        run_all_games("film", 0, action_type="diagonal")
+    with pytest.raises(ValueError, match="budget"):
+        run_all_games("film", 0, budget="huge")
+    with pytest.raises(ValueError, match="games"):
+        run_all_games("film", 0, games=(12,))
+
+
+def test_quick_continuous_run_has_the_documented_shape_and_loadable_weights(tmp_path):
+    out = run_all_games("film", 0, action_type="continuous", budget="quick", games=(1, 8), data_dir=str(tmp_path),
+                        save_dir=str(tmp_path / "w"))  # fmt: skip
+    assert set(out["bc"]) == {"1", "8"} == set(out["dagger"]) and set(out["heldout"]) == {"8"}
+    assert out["expert_queries"] > 0 and out["action_type"] == "continuous"
+    for e in out["bc"].values():
+        assert e["ratio"] == pytest.approx(e["mean"] / e["expert"]["mean"]) and 0 <= e["success_rate"] <= 1
+    policy = load_mission_policy(tmp_path / "w" / "dagger.pt")
+    assert not policy.discrete
+    (tmp_path / "bad.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError):
+        load_mission_policy(tmp_path / "bad.pt")
+
+
+def test_bc_on_the_mission_policy_beats_a_random_policy(tmp_path):
+    torch.manual_seed(0)
+    policy = MissionPolicy(discrete=True)
+    data = Episodes.concat([demonstrations(7, 30, action_type="discrete", seed=0, policy=policy, mirror=True,
+                                           data_dir=str(tmp_path))])  # fmt: skip
+    config = MissionBCConfig(epochs=8)
+    opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
+    history = []
+    train_bc(policy, data, config, epochs=8, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+    assert history[-1]["train_loss"] < 0.7 * history[0]["train_loss"]
+    learned = evaluate_games(policy, [7], 50, seed=0, action_type="discrete", max_steps=60)["7"]
+    rand = evaluate(random_policy("discrete", seed=0), 7, 50, obs_type="image", action_type="discrete", max_steps=60)
+    assert learned["success_rate"] > rand.success_rate + 0.3 and learned["mean"] < rand.mean
