@@ -18,7 +18,8 @@ endif
 # independent ones side by side; a notebook that needs another's output depends on it.
 # 06 and 07 (beyond the paper) come first: they are the longest, and each runs its seeds on
 # two worker processes, while the paper's notebooks take turns in a slot as one frees.
-NOTEBOOKS := 06_beyond_the_dagger_problem 07_adversarial_imitation_at_scale 01_environment_rendering \
+NOTEBOOKS := 06_beyond_the_dagger_problem 07_adversarial_imitation_at_scale 08_all_games_from_pixels_and_text \
+	01_environment_rendering \
 	02_manyhot_baseline 03_image_model_training 04_generalization_quiver 05_step_count_comparison
 NB_TARGETS := $(NOTEBOOKS:%=nb-%)
 

@@ -67,7 +67,7 @@ def line(text: str, start: str) -> str:
 def test_without_results_every_section_is_not_yet_run(tmp_path):
     text = report(tmp_path, {})
     summary = text.split("## 3.1")[0]
-    assert summary.count("| not yet run |") == 7
+    assert summary.count("| not yet run |") == 8
     assert "| 4.1 | Many-hot input (Figs. 3-4) | not yet run |" in summary
     assert "run `python tools/run_notebook.py 02_manyhot_baseline`" in text
 
@@ -212,3 +212,27 @@ def test_adversarial_section_verdicts_follow_the_numbers(tmp_path):
     assert line(text, "Game 1, discrete: <= 1.1x").endswith(f"| not met: {n - 1} of {n} seeds |")
     assert line(text, "Game 1, continuous: an adversarial learner").endswith("| met |")
     assert "expert queries 0" in line(text, "Game 1, discrete: <= 1.1x")
+
+
+def test_all_games_section_verdicts_follow_the_numbers(tmp_path):
+    """Notebook 08's verdicts come from the per-game seed means: lift every game to the
+    targets and they read met; drop one game and it is named."""
+    import copy
+
+    res = json.loads((paths.RESULTS / "08_all_games_from_pixels_and_text.json").read_text())
+    for t in res["per_game_by_action_type"].values():
+        for e in t.values():
+            for row in e.values():
+                row["success"]["mean"], row["ratio"]["mean"] = 1.0, 1.05
+    text = report(tmp_path, {"08_all_games_from_pixels_and_text": res})
+    assert line(text, "discrete: at least 95% success on each").endswith("| met |")
+    assert line(text, "discrete: at most 1.2x").endswith("| met |")
+    assert line(text, "discrete: at least 90% success on the held-out").endswith("| met |")
+    worse = copy.deepcopy(res)
+    worse["per_game_by_action_type"]["discrete"]["9"]["bc"]["success"]["mean"] = 0.9
+    worse["per_game_by_action_type"]["discrete"]["3"]["bc"]["ratio"]["mean"] = 1.3
+    worse["per_game_by_action_type"]["discrete"]["8"]["heldout"]["success"]["mean"] = 0.5
+    text = report(tmp_path, {"08_all_games_from_pixels_and_text": worse})
+    assert line(text, "discrete: at least 95% success on each").endswith("| not met (games 9) |")
+    assert line(text, "discrete: at least 90% success on the held-out").endswith("| not met (games 8) |")
+    assert line(text, "discrete: at most 1.2x").endswith("| not met (games 3) |")

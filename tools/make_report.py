@@ -22,13 +22,14 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))  # the report_* modules beside this file
 
 from report_adversarial import section_07  # noqa: E402
+from report_all_games import section_08  # noqa: E402
 from report_beyond import section_06  # noqa: E402
 from report_core import GENERALISES_COS, MEAN_REL_TOL, PEAKED_FRAC, Report  # noqa: E402
 from report_paper import section_01, section_02, section_03, section_04, section_05  # noqa: E402
 
 from visgail import paths  # noqa: E402
 
-SECTIONS = (section_01, section_03, section_02, section_04, section_05, section_06, section_07)
+SECTIONS = (section_01, section_03, section_02, section_04, section_05, section_06, section_07, section_08)
 
 
 def build_report(results: Path, figures: Path, out: Path) -> str:
