@@ -241,8 +241,8 @@ plt.show()
 # ## A rollout per game
 #
 # Seed 0's discrete BC agent on one fresh layout per game (layout seed 2,000,000 + game),
-# sampled actions. The widget steps through each episode with its mission; the figure shows
-# the first frame and the path walked.
+# sampled actions. One widget per game steps through its episode, mission shown; the figure
+# shows each first frame and the path walked.
 
 # %%
 policy = load_mission_policy(run_root / "runs" / budget / "film_discrete" / f"seed{seed}" / "bc.pt")
@@ -265,7 +265,8 @@ for ax, r in zip(fig.axes, gallery.values()):
     ax.plot(path[-1, 0], path[-1, 1], "o", color="white", markersize=4)
 save_figure(fig, figures_dir / "08_gallery.png")
 plt.show()
-display(rollout_viewer(gallery[2]))
+for r in gallery.values():  # one viewer per game, its mission in the caption
+    display(rollout_viewer(r))
 
 # %% [markdown]
 # ## Continuous moves
@@ -274,10 +275,12 @@ display(rollout_viewer(gallery[2]))
 # first full sweep the continuous agent (same network, a Gaussian head, BC on the same 4,400
 # episodes, 10 epochs) had not learned: seed 0's BC policy reached Game 1's goal on 22% of 50
 # fresh layouts (49x the expert's steps), Game 2 on 0%, Game 4 on 32%, Game 9 on 62%, and its
-# capped episodes made the evaluation itself too long for the notebook's budget. The same
-# network on Games 1 and 5 alone reached 100% on both (1.25x) after 900 Adam steps, so the
-# multi-game continuous regression needs a longer or a different training, which is left open.
-# `continuous = True` runs it as it stands.
+# capped episodes made the evaluation itself too long for the notebook's budget (its learned
+# std was still 0.54). A probe with the same seed and another batch order left the same
+# plateau at epoch 3: Game 1 100% at 2.6x after 10 epochs and 1.57x after 20, Game 4 86% then
+# 82%, Game 9 100% (2.4x after 20). So continuous BC sits on a plateau of varying length
+# before it learns, and 10 epochs are not enough to leave it reliably; a longer continuous
+# budget is the next step. `continuous = True` runs it as it stands.
 
 # %% [markdown]
 # ## Targets and the results file
