@@ -65,6 +65,15 @@ def committed_outputs(figures: tuple[str, ...] | list[str], result: str) -> dict
     return {p: (p.stat().st_mtime_ns, p.stat().st_size) if p.exists() else None for p in files}
 
 
+def assert_ci_row(entry: dict, n: int) -> None:
+    """``entry`` is a ``visgail.studies.stats.ci_row`` over ``n`` per-seed values whose
+    mean is their mean and lies inside its interval."""
+    import pytest
+
+    assert len(entry["values"]) == n and entry["lo"] <= entry["mean"] <= entry["hi"]
+    assert entry["mean"] == pytest.approx(sum(entry["values"]) / n)
+
+
 def assert_valid_png(path: Path, *, min_width: int, min_height: int, min_bytes: int = 10_000) -> None:
     """``path`` is a complete, decodable PNG of at least this size, and not blank."""
     import numpy as np

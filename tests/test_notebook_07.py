@@ -6,7 +6,7 @@ sweeps resume as notebook 06's do: ``tests/test_notebook_06.py``, ``tests/test_s
 from __future__ import annotations
 
 import pytest
-from notebook_runner import assert_valid_png, committed_outputs, quick_run
+from notebook_runner import assert_ci_row, assert_valid_png, committed_outputs, quick_run
 
 NAME = "07_adversarial_imitation_at_scale"
 FIGURES = (
@@ -35,11 +35,6 @@ def test_figures_are_valid_pngs(run07, figure):
     assert_valid_png(run07[1] / "figures" / figure, min_width=500, min_height=250, min_bytes=5_000)
 
 
-def _check_ci(entry: dict, n: int) -> None:
-    assert len(entry["values"]) == n and entry["lo"] <= entry["mean"] <= entry["hi"]
-    assert entry["mean"] == pytest.approx(sum(entry["values"]) / n)
-
-
 @pytest.mark.notebook
 def test_results_hold_the_targets_in_the_issue_shape(run07):
     res = run07[3]
@@ -48,7 +43,7 @@ def test_results_hold_the_targets_in_the_issue_shape(run07):
     for a in ACTION_TYPES:
         t = res["target"][a]
         for key in ("ratio", "success", "expert_queries"):
-            _check_ci(t[key], 2)
+            assert_ci_row(t[key], 2)
         assert t["expert_queries"]["values"] == [0.0, 0.0]
         assert all(0.0 <= s <= 1.0 for s in t["success"]["values"]) and all(r > 0 for r in t["ratio"]["values"])
         b = res["beats_bc_start"][a]

@@ -5,7 +5,7 @@ figure and a results file of the issue's shape, and leaves the committed outputs
 from __future__ import annotations
 
 import pytest
-from notebook_runner import assert_valid_png, committed_outputs, quick_run
+from notebook_runner import assert_ci_row, assert_valid_png, committed_outputs, quick_run
 
 NAME = "08_all_games_from_pixels_and_text"
 FIGURES = ("08_per_game.png", "08_heldout.png", "08_ablations.png", "08_gallery.png")
@@ -28,11 +28,6 @@ def test_figures_are_valid_pngs(run08, figure):
     assert_valid_png(run08[1] / "figures" / figure, min_width=500, min_height=250, min_bytes=5_000)
 
 
-def _check_ci(entry: dict, n: int) -> None:
-    assert len(entry["values"]) == n and entry["lo"] <= entry["mean"] <= entry["hi"]
-    assert entry["mean"] == pytest.approx(sum(entry["values"]) / n)
-
-
 @pytest.mark.notebook
 def test_results_hold_every_game_in_the_issue_shape(run08):
     res = run08[3]
@@ -43,8 +38,8 @@ def test_results_hold_every_game_in_the_issue_shape(run08):
             want = {"bc", "dagger"} | ({"heldout", "dagger_heldout"} if g in {"2", "6", "8"} else set())
             assert set(entry) == want
             for row in entry.values():
-                _check_ci(row["success"], 2)
-                _check_ci(row["ratio"], 2)
+                assert_ci_row(row["success"], 2)
+                assert_ci_row(row["ratio"], 2)
                 assert all(0.0 <= s <= 1.0 for s in row["success"]["values"]) and row["ratio"]["mean"] > 0
     assert res["per_game"] == res["per_game_by_action_type"]["discrete"]
     assert res["expert_queries"]["bc"] == 0 and all(v > 0 for v in res["expert_queries"]["dagger_discrete"]["values"])

@@ -22,7 +22,10 @@ from collections.abc import Sequence
 from functools import cache
 
 import torch
+from gymnasium.utils import seeding
 from torch import nn
+
+from visgail.env.games import GAME_CLASSES, get_game
 
 _TOKEN = re.compile(r"[a-z]+|[0-9]|[^\sa-z0-9]")
 PAD: int = 0
@@ -78,10 +81,6 @@ class MissionVocab:
 
 def game_missions(game: int, n_layouts: int = VOCAB_LAYOUTS) -> list[str]:
     """Missions of ``game``'s layouts drawn from seeds ``0 .. n_layouts - 1``."""
-    from gymnasium.utils import seeding
-
-    from visgail.env.games import get_game
-
     g = get_game(game)
     return [g.sample(seeding.np_random(s)[0]).mission for s in range(n_layouts)]
 
@@ -89,8 +88,6 @@ def game_missions(game: int, n_layouts: int = VOCAB_LAYOUTS) -> list[str]:
 @cache
 def mission_vocab() -> MissionVocab:
     """The vocabulary of the 11 games' missions (built once, from fixed seeds)."""
-    from visgail.env.games import GAME_CLASSES
-
     return MissionVocab([t for g in sorted(GAME_CLASSES) for m in set(game_missions(g)) for t in tokenize(m)])
 
 
