@@ -11,6 +11,14 @@ export PYTHONHASHSEED := 0
 ifdef RAY_ADDRESS
 export VISGAIL_RAY_ADDRESS := $(RAY_ADDRESS)
 endif
+# `make figures BUDGET=paper` runs the notebooks at the paper's sizes (visgail.budgets) into
+# figures/paper/, results/paper/, runs/paper/ and the report paper/REPRODUCTION_paper_budget.md
+BUDGET ?= cpu
+ifeq ($(filter $(BUDGET),cpu paper),)
+$(error unknown BUDGET '$(BUDGET)': choose one of cpu, paper)
+endif
+REPORT_ARGS_cpu :=
+REPORT_ARGS_paper := --results results/paper --figures figures/paper --out paper/REPRODUCTION_paper_budget.md
 
 .PHONY: venv test lint format strip figures notebooks report lab bench clean
 
@@ -60,10 +68,10 @@ figures: $(STAMP)
 notebooks: $(NB_TARGETS)
 
 report: $(STAMP)
-	$(PY) tools/make_report.py
+	$(PY) tools/make_report.py $(REPORT_ARGS_$(BUDGET))
 
 nb-%: $(STAMP)
-	$(PY) tools/run_notebook.py $*
+	$(PY) tools/run_notebook.py $* --budget $(BUDGET)
 
 # notebook 05 evaluates the models that notebook 04 trains
 nb-05_step_count_comparison: nb-04_generalization_quiver

@@ -28,6 +28,13 @@ included); elementwise ops, optimizer updates and the env are not counted (they 
 memory-bound, and the floor is a compute floor). ``analytic`` in the output gives the
 per-frame forward FLOPs of each network from its layer shapes, as a cross-check.
 
+The kernel floor (issue 12, ``kernel_floor.py``) prices each layer's FLOPs at the best
+forward + backward rate torch reaches for that layer alone on this machine, at any of a few
+batch sizes and, for convolutions, in either memory format. Each row gives
+``kernel_floor_s``, ``kernel_ratio = iteration_s / kernel_floor_s`` (target 1.5) and, per
+layer, its GFLOP, best rate, batch size and format (``kernel_layers``). The layer rates
+are measured once per thread count, after the first timed iteration.
+
 The floor is ``FLOPs / rate``, ``rate`` the median of timed 2048x2048 float32 matmuls run
 with the same thread count just before each timed iteration (so a busy machine slows
 both alike; ``matmul_gflop_s_after`` is one more measurement after the last).
@@ -61,6 +68,7 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import keypoint_ppo  # noqa: E402 (beside this file)
+from kernel_floor import LayerRates, LayerRecorder, kernel_floor  # noqa: E402 (beside this file)
 
 import visgail.learn.gail as gail_mod  # noqa: E402
 import visgail.learn.onpolicy as loop_mod  # noqa: E402
@@ -70,6 +78,8 @@ from visgail.learn.gail import GAILConfig, build_models, gail_iteration, make_en
 DEFAULT_OUT = HERE / "results" / "train.json"
 TARGET_RATIO = 2.0
 """Issue 3: an iteration within 2x of its compute floor."""
+TARGET_KERNEL_RATIO = 1.5
+"""Issue 12: an iteration within 1.5x of its kernel floor (``kernel_floor.py``)."""
 PHASES: dict[str, tuple[object, str]] = {
     "rollout": (gail_mod, "collect_rollout"),
     "critic": (gail_mod, "train_discriminator"),
@@ -176,9 +186,24 @@ def warm_up(models, venv, expert, config: GAILConfig, seed: int) -> None:
     models.load(snapshot)
 
 
-def measure(models, venv, expert, config: GAILConfig, iteration: int, seed: int, threads: int) -> dict:
+def layer_flops(models, venv, expert, config: GAILConfig, iteration: int, seed: int) -> LayerRecorder:
+    """Replay iteration ``iteration`` from ``models`` as they are (restored after) under a
+    ``LayerRecorder``: its FLOPs by layer."""
+    snapshot = copy.deepcopy(models.state())
+    recorder = LayerRecorder([*models.policy.modules(), *models.disc.modules(), *models.value.modules()])
+    with recorder:
+        gail_iteration(models, venv, expert, config, iteration=iteration, seed=seed)
+    models.load(snapshot)
+    return recorder
+
+
+def measure(
+    models, venv, expert, config: GAILConfig, iteration: int, seed: int, threads: int, rates: LayerRates | None = None
+) -> dict:
     """Time iteration ``iteration`` (with the matmul rate just before), then replay it from
-    a snapshot of ``models`` under the FLOP counter. Returns one result row."""
+    a snapshot of ``models`` under the FLOP counter, and once more by layer for the kernel
+    floor (each layer's best rate measured once per thread count, kept in ``rates``).
+    Returns one result row."""
     load_before = os.getloadavg()[0]
     rate, cpu_rate = matmul_rate()
     snapshot = copy.deepcopy(models.state())
@@ -187,8 +212,10 @@ def measure(models, venv, expert, config: GAILConfig, iteration: int, seed: int,
     load_after = os.getloadavg()[0]
     after = copy.deepcopy(models.state())
     models.load(snapshot)
+    recorder = layer_flops(models, venv, expert, config, iteration, seed)
     counted_row, counted, _ = run_iteration(models, venv, expert, config, iteration, seed, count_flops=True)
     models.load(after)
+    floor = kernel_floor(recorder, rate / 1e9, rates=rates)
     same = {k: v for k, v in row.items() if not k.endswith("_s")} == {
         k: v for k, v in counted_row.items() if not k.endswith("_s")
     }
@@ -216,6 +243,10 @@ def measure(models, venv, expert, config: GAILConfig, iteration: int, seed: int,
         "matmul_gflop_s": rate / 1e9,
         "floor_s": flops / rate,
         "ratio": wall / (flops / rate),
+        "kernel_floor_s": floor["floor_s"],
+        "kernel_ratio": wall / floor["floor_s"],
+        "kernel_layers": floor["layers"],
+        "layer_flops_match_counter": abs(sum(recorder.flops.values()) - flops) <= 1e-6 * max(flops, 1.0),
         "frames_per_s": frames / wall,
         "gail_phases_s": {k: row[k] for k in ("rollout_s", "critic_s", "reward_s", "policy_s")},
         "phases": phases,
@@ -246,6 +277,9 @@ def summary(rows: list[dict]) -> dict:
         "iteration_s_min": min(r["iteration_s"] for r in rows),
         "floor_s": statistics.median(r["floor_s"] for r in rows),
         "ratio": statistics.median(r["ratio"] for r in rows),
+        "kernel_floor_s": statistics.median(r["kernel_floor_s"] for r in rows),
+        "kernel_ratio": statistics.median(r["kernel_ratio"] for r in rows),
+        "kernel_layers": med["kernel_layers"],
         "cpu_s": statistics.median(r["cpu_s"] for r in rows),
         "ratio_cpu": statistics.median(r["ratio_cpu"] for r in rows),
         "frames_per_s": statistics.median(r["frames_per_s"] for r in rows),
@@ -272,6 +306,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--num-envs", type=int, default=GAILConfig.num_envs, help="layouts per iteration")
     p.add_argument("--n-steps", type=int, default=GAILConfig.n_steps, help="steps per layout per iteration")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--kernel-seconds", type=float, default=0.3, help="timing per layer configuration (kernel floor)")
+    p.add_argument("--kernel-max-batch", type=int, default=None, help="largest batch tried for the kernel floor")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
     p.add_argument(
@@ -289,14 +325,15 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
     venv = make_env(config)
     models = build_models(config, venv.single_observation_space.shape, seed=args.seed)
     warmup_rows, rows = [], []
+    rates = LayerRates(args.kernel_seconds, args.kernel_max_batch)
     try:
         warm_up(models, venv, expert, config, args.seed)
         first = [] if args.no_iteration_0 else [0]
         for i in first + (list(range(1, 6)) if args.full_warmup else []):
-            warmup_rows.append(measure(models, venv, expert, config, i, args.seed, threads))
+            warmup_rows.append(measure(models, venv, expert, config, i, args.seed, threads, rates))
             print(f"[{threads} thread(s)] " + _line(warmup_rows[-1]), flush=True)
         for i in range(6, 6 + args.repeats):
-            rows.append(measure(models, venv, expert, config, i, args.seed, threads))
+            rows.append(measure(models, venv, expert, config, i, args.seed, threads, rates))
             print(f"[{threads} thread(s)] " + _line(rows[-1]), flush=True)
         final_rate = matmul_rate()[0] / 1e9
     finally:
@@ -304,6 +341,7 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
     return summary(rows) | {
         "torch_threads": threads,
         "target_met": statistics.median(r["ratio"] for r in rows) <= TARGET_RATIO,
+        "kernel_target_met": statistics.median(r["kernel_ratio"] for r in rows) <= TARGET_KERNEL_RATIO,
         "iteration_0": next((r for r in warmup_rows if r["iteration"] == 0), None),
         "warmup": [r for r in warmup_rows if r["iteration"] != 0],
         "repeats": rows,
@@ -336,10 +374,11 @@ def main(argv: list[str] | None = None) -> int:
         main_result
         | {
             "target_ratio": TARGET_RATIO,
+            "target_kernel_ratio": TARGET_KERNEL_RATIO,
             "expert_frames": int(len(expert.observations)),
             "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
             "machine": {
-                "cpu": _cpu_model(),
+                "cpu": cpu_model(),
                 "logical_cpus": os.cpu_count(),
                 "torch": torch.__version__,
                 "python": platform.python_version(),
@@ -357,7 +396,9 @@ def main(argv: list[str] | None = None) -> int:
             f"{k} thread(s), post-warm-up iteration: {r['iteration_s']:.2f} s (floor {r['floor_s']:.2f} s at "
             f"{r['matmul_gflop_s']:.0f} GFLOP/s, {r['gflop']:.0f} GFLOP), ratio {r['ratio']:.1f} "
             f"(CPU time: {r['ratio_cpu']:.1f}): "
-            f"target {TARGET_RATIO:g}x {'met' if r['target_met'] else 'NOT met'}"
+            f"target {TARGET_RATIO:g}x {'met' if r['target_met'] else 'NOT met'}; kernel floor "
+            f"{r['kernel_floor_s']:.2f} s, ratio {r['kernel_ratio']:.2f}: target {TARGET_KERNEL_RATIO:g}x "
+            f"{'met' if r['kernel_target_met'] else 'NOT met'}"
         )
     print(f"wrote {args.out}")
     return 1 if args.check and not result["target_met"] else 0
@@ -373,7 +414,7 @@ def _line(r: dict) -> str:
     )
 
 
-def _cpu_model() -> str:
+def cpu_model() -> str:
     with contextlib.suppress(OSError):
         for line in Path("/proc/cpuinfo").read_text().splitlines():
             if line.startswith("model name"):

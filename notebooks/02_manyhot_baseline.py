@@ -61,6 +61,7 @@
 # %% tags=["parameters"]
 seed = 0  # networks, layouts, expert noise and every iteration's random streams
 quick = False  # tiny budgets for the tests (well under a minute)
+budget = "cpu"  # "cpu": the sizes below; "paper": the paper's and InfoGAIL's (visgail.budgets.PAPER)
 output_dir = ""  # "" writes to the repo's figures/, results/ and runs/; else to <output_dir>/...
 iterations = 75  # GAIL iterations per encoder (Fig. 4 is taken after 75)
 num_envs = 10  # layouts rolled out per iteration (InfoGAIL collects 10 paths)
@@ -87,6 +88,7 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.budgets import budget_parameters
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.cartpole import cartpole_demonstrations, cartpole_gail_config, train_cartpole_gail
@@ -106,7 +108,9 @@ from visgail.studies.embeddings import embedding_map, expert_states, policy_stat
 from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and `make -j2 figures` shares the two cores
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+NAME = "02_manyhot_baseline"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the paper's sizes replace those above
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 if quick:
     iterations, num_envs, n_steps, n_trajectories = 3, 4, 8, 10
     critic_batch_size, warmup_iters, warmup_decrement, critic_iters = 16, 3, 1, 2
@@ -115,6 +119,7 @@ if quick:
 parameters = dict(
     seed=seed,
     quick=quick,
+    budget=budget,
     iterations=iterations,
     num_envs=num_envs,
     n_steps=n_steps,
@@ -196,7 +201,9 @@ WHY = {
     "wgan.warmup_decrement": "CPU budget: keeps the warm-up's six rounds while starting from 30 steps",
     "wgan.critic_iters": "CPU budget (quick mode)",
     "num_envs": "CPU budget (quick mode)",
-    "n_steps": "CPU budget (quick mode)",
+    "n_steps": "InfoGAIL runs each path to its end, up to 300 steps"
+    if budget == "paper"
+    else "CPU budget (quick mode)",
 }
 
 

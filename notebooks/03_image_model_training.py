@@ -55,6 +55,7 @@
 # %% tags=["parameters"]
 seed = 0  # networks, layouts, expert noise and every iteration's random streams
 quick = False  # tiny budgets for the tests (well under a minute)
+budget = "cpu"  # "cpu": the sizes below; "paper": the paper's and InfoGAIL's (visgail.budgets.PAPER)
 output_dir = ""  # "" writes to the repo's figures/, results/ and runs/; else to <output_dir>/...
 game = 1  # the paper's game number (Section 3.1)
 iterations = 75  # GAIL iterations (the paper's Fig. 4 point; Section 4.2 trains 150)
@@ -79,6 +80,7 @@ import torch
 
 import visgail
 from visgail import paths
+from visgail.budgets import budget_parameters
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.checkpoint import config_to_dict
@@ -98,7 +100,9 @@ from visgail.studies.embeddings import embedding_map, expert_states, policy_stat
 from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and `make -j2 figures` shares the two cores
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+NAME = "03_image_model_training"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the paper's sizes replace those above
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 if quick:
     iterations, num_envs, n_steps, n_trajectories = 3, 4, 8, 10
     critic_batch_size, warmup_iters, warmup_decrement, critic_iters = 16, 3, 1, 2
@@ -106,6 +110,7 @@ if quick:
 parameters = dict(
     seed=seed,
     quick=quick,
+    budget=budget,
     game=game,
     iterations=iterations,
     num_envs=num_envs,
@@ -171,13 +176,16 @@ config = GAILConfig(
     ),
 )
 WHY = {
-    "iterations": "CPU budget; 75 is where the paper shows its Fig. 4 (GAILConfig's 150 is Section 4.2's run)",
+    "iterations": ("" if budget == "paper" else "CPU budget; ")
+    + "75 is where the paper shows its Fig. 4 (GAILConfig's 150 is Section 4.2's run)",
     "wgan.batch_size": "CPU budget: a critic step on 500 + 500 frames costs about 5-8 times one on 64 + 64",
     "wgan.warmup_iters": "CPU budget: InfoGAIL's 120-step first critic round alone takes about 85 s here",
     "wgan.warmup_decrement": "CPU budget: keeps the warm-up's six rounds while starting from 30 steps",
     "wgan.critic_iters": "CPU budget (quick mode)",
     "num_envs": "CPU budget (quick mode)",
-    "n_steps": "CPU budget (quick mode)",
+    "n_steps": "InfoGAIL runs each path to its end, up to 300 steps"
+    if budget == "paper"
+    else "CPU budget (quick mode)",
 }
 
 

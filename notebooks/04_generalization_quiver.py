@@ -40,6 +40,7 @@
 # %% tags=["parameters"]
 seed = 0  # expert data, network initialisation, BC and GAIL randomness, quiver layout
 quick = False  # tiny budgets for the tests
+budget = "cpu"  # "cpu": the sizes below; "paper": the paper's and InfoGAIL's (visgail.budgets.PAPER)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
 n_demos = 1000  # expert trajectories (paper: 1000)
 spawn_radius = 3  # the demos' agent starts within this distance of Goal0 (paper: 3)
@@ -58,6 +59,7 @@ value_epochs = 2  # value-baseline passes per iteration (default 5)
 cg_iters = 10  # conjugate-gradient iterations (InfoGAIL: 10)
 n_eval = 200  # layouts per steps-to-goal evaluation
 n_field_layouts = 20  # layouts pooled for the cosine table
+resume = False  # True: reuse a BC checkpoint of the same config and continue the GAIL run in runs_dir
 
 # %%
 import shutil
@@ -70,10 +72,11 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.budgets import budget_parameters
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
-from visgail.learn.bc import BCConfig, train_bc
-from visgail.learn.checkpoint import config_to_dict, save_checkpoint
+from visgail.learn.bc import BCConfig, BCResult, train_bc
+from visgail.learn.checkpoint import config_to_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.nets import ImageEncoder, Policy
@@ -100,11 +103,12 @@ from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and leaves the other core to a parallel notebook
 NAME = "04_generalization_quiver"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the paper's sizes replace those above
 GOAL = (5, 5)
 if quick:  # tiny budgets for the tests
     n_demos, bc_epochs, gail_iterations, n_eval, n_field_layouts = 200, 4, 2, 20, 2
     warmup_iters, warmup_iterations = 5, 1
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 base_dir = Path(output_dir) if output_dir else paths.ROOT  # checkpoint paths in the results are relative to it
 data_dir = base_dir / "data" if output_dir else paths.DATA
 run_dir = runs_dir / NAME
@@ -181,23 +185,28 @@ pd.DataFrame(peak).T
 # The paper's generator on the paper's image encoder (Section 3.2), fitted to the expert's
 # actions by maximum likelihood (`visgail.learn.bc`, best validation epoch kept). The paper runs
 # 1000 BC iterations to overfit on purpose; on this CPU we run `bc_epochs` epochs with a
-# larger learning rate and smaller batches than InfoGAIL's BC script. The checkpoint is
-# saved for notebook 05.
+# larger learning rate and smaller batches than InfoGAIL's BC script (`budget = "paper"`:
+# InfoGAIL's). The checkpoint is saved for notebook 05; with `resume = True` a checkpoint of
+# the same configuration is read back instead of training again (a paper-budget run is hours).
 
 # %%
 torch.manual_seed(seed)
 bc_policy = Policy(ImageEncoder(), discrete=False)
 bc_config = BCConfig(epochs=bc_epochs, batch_size=bc_batch_size, lr=bc_lr)
-t0 = time.perf_counter()
-bc_result = train_bc(bc_policy, demos, bc_config, seed=seed, progress=False)
-bc_seconds = time.perf_counter() - t0
+saved = load_checkpoint(bc_path, expect_kind="bc") if resume and bc_path.is_file() else None
+if saved is not None and saved.config == config_to_dict(bc_config) and "seconds" in saved.state:
+    bc_policy.load_state_dict(saved.state["policy"])
+    history, best_epoch = saved.state["history"], saved.state["best_epoch"]
+    bc_result = BCResult(history=history, best_epoch=best_epoch, best_val_loss=history[best_epoch]["val_loss"])
+    bc_seconds = saved.state["seconds"]
+    print(f"BC read back from {bc_path}")
+else:
+    t0 = time.perf_counter()
+    bc_result = train_bc(bc_policy, demos, bc_config, seed=seed, progress=budget == "paper")
+    bc_seconds = time.perf_counter() - t0
+    state = {"policy": bc_policy.state_dict(), "history": bc_result.history, "best_epoch": bc_result.best_epoch}
+    save_checkpoint(bc_path, kind="bc", state=state | {"seconds": bc_seconds}, config=bc_config)
 best = bc_result.history[bc_result.best_epoch]
-save_checkpoint(
-    bc_path,
-    kind="bc",
-    state={"policy": bc_policy.state_dict(), "history": bc_result.history, "best_epoch": bc_result.best_epoch},
-    config=bc_config,
-)
 print(
     f"BC: {bc_epochs} epochs in {bc_seconds:.0f} s; best epoch {bc_result.best_epoch}, "
     f"validation MSE {best['val_mse']:.4f} (epoch 0: {bc_result.history[0]['val_mse']:.4f})"
@@ -212,7 +221,9 @@ print(
 # To fit 150 iterations into a few CPU minutes the per-iteration work is cut (smaller critic
 # minibatches, fewer critic steps and a shorter warm-up, fewer and shorter rollouts, fewer
 # value-fit passes); the `settings` entry of the results lists every change. The run
-# starts afresh each time (`gail_dir` is cleared), so two runs give the same numbers.
+# starts afresh each time (`gail_dir` is cleared), so two runs give the same numbers;
+# `resume = True` continues the run from its last checkpoint (`train_gail` resumes a run of
+# the same configuration exactly, so the numbers are the same as an uninterrupted run's).
 
 # %%
 gail_config = GAILConfig(
@@ -229,12 +240,13 @@ gail_config = GAILConfig(
         warmup_iterations=warmup_iterations,
     ),
     trpo=TRPOConfig(fvp_subsample=0.1, value_epochs=value_epochs, cg_iters=cg_iters),
-    checkpoint_every=25,
+    checkpoint_every=25 if budget == "cpu" else 5,  # a paper-budget iteration takes about a minute
 )
-shutil.rmtree(gail_dir, ignore_errors=True)
+if not resume:
+    shutil.rmtree(gail_dir, ignore_errors=True)
 t0 = time.perf_counter()
 gail_models, gail_rows = train_gail(
-    gail_config, demos, gail_dir, seed=seed, init_policy=bc_policy.state_dict(), progress=False
+    gail_config, demos, gail_dir, seed=seed, init_policy=bc_policy.state_dict(), progress=budget == "paper"
 )
 gail_seconds = time.perf_counter() - t0
 gail_policy = gail_models.policy
@@ -366,6 +378,7 @@ results = {
     "parameters": {
         "seed": seed,
         "quick": quick,
+        "budget": budget,
         "n_demos": n_demos,
         "spawn_radius": spawn_radius,
         "gail_iterations": gail_iterations,
@@ -373,7 +386,9 @@ results = {
         "n_field_layouts": n_field_layouts,
     },
     "settings": {
-        "why": "CPU budget: 150 GAIL iterations and BC on 1000 demos in about 10 minutes on 2 cores",
+        "why": "CPU budget: 150 GAIL iterations and BC on 1000 demos in about 10 minutes on 2 cores"
+        if budget == "cpu"
+        else "the paper's budget (visgail.budgets.PAPER)",
         "differs_from_reference": {
             k: {"ours": o, "reference": r, "source": s} for k, (o, r, s) in differs.items() if o != r
         },

@@ -33,6 +33,7 @@
 # %% tags=["parameters"]
 seed = 0  # evaluation layouts (EVAL_SEED + seed onwards) and the agents' action noise
 quick = False  # tiny budgets for the tests
+budget = "cpu"  # "cpu": the sizes below, reading notebook 04's CPU run; "paper": its paper-budget run
 output_dir = ""  # "" reads runs/ and writes figures/, results/ of the repo; else under output_dir
 n_layouts = 1000  # random Game 1 layouts, one episode each
 n_fixed_layouts = 300  # layouts with Goal0 at (5, 5), the agent starting anywhere (CPU budget)
@@ -48,6 +49,7 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.budgets import budget_parameters
 from visgail.learn.checkpoint import load_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, PAPER_STEPS, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import load_gail_policy
@@ -58,15 +60,18 @@ from visgail.studies.gallery import save_json
 
 torch.set_num_threads(1)  # deterministic, and leaves the other core to a parallel notebook
 NAME = "05_step_count_comparison"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the paper's sizes replace those above
 SOURCE = "04_generalization_quiver"
 GOAL = (5, 5)
 if quick:
     n_layouts, n_fixed_layouts = 20, 20
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 base_dir = Path(output_dir) if output_dir else paths.ROOT
 source_json = results_dir / f"{SOURCE}.json"
 if not source_json.is_file():
-    raise FileNotFoundError(f"{source_json} is missing: run notebook {SOURCE} first, with the same output_dir")
+    raise FileNotFoundError(
+        f"{source_json} is missing: run notebook {SOURCE} first, with the same output_dir and budget"
+    )
 checkpoints = json.loads(source_json.read_text())["checkpoints"]
 
 # %% [markdown]
@@ -165,6 +170,7 @@ results = {
     "parameters": {
         "seed": seed,
         "quick": quick,
+        "budget": budget,
         "n_layouts": n_layouts,
         "n_fixed_layouts": n_fixed_layouts,
         "max_steps": max_steps,

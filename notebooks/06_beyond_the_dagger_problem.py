@@ -46,6 +46,7 @@
 seed = 0  # first seed; the runs use seeds seed .. seed + n_seeds - 1
 n_seeds = 5  # seeds per variant (issue 5: at least 5)
 quick = False  # tiny budgets (and 2 seeds) for the tests
+budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
 workers = 2  # processes for the seed sweeps, one torch thread each
 
@@ -58,6 +59,7 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.budgets import budget_parameters, study_budget
 from visgail.plots.beyond import plot_ci_bars, plot_per_game, plot_probe_r2, plot_rounds
 from visgail.plots.frames import save_figure
 from visgail.plots.policy import plot_action_field
@@ -73,11 +75,12 @@ from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS, run_targe
 
 torch.set_num_threads(1)
 NAME = "06_beyond_the_dagger_problem"
-budget = "quick" if quick else "full"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the issue's sizes replace those above
+study = study_budget(budget, quick)  # the studies' budget: "full" (cpu), "paper" or "quick"
 if quick:
     n_seeds = min(n_seeds, 2)
 SEEDS = list(range(seed, seed + n_seeds))
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 run_root = runs_dir / NAME
 timing = {}
 
@@ -85,7 +88,7 @@ timing = {}
 def sweep(section, fn, jobs):
     # run_sweep with this notebook's cache folder and workers, timed per section
     t0 = time.perf_counter()
-    out = run_sweep(fn, jobs, cache_dir=run_root / "sweeps" / budget / section, workers=workers, desc=section)
+    out = run_sweep(fn, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section)
     timing[section] = round(time.perf_counter() - t0, 1)
     return out
 
@@ -100,7 +103,7 @@ def ci_frame(rows, by, metrics, digits=2):
     return frame.set_index(keys), tables
 
 
-print(f"budget {budget!r}, seeds {SEEDS}, {workers} worker(s)")
+print(f"budget {budget!r} (studies: {study!r}), seeds {SEEDS}, {workers} worker(s)")
 
 # %% [markdown]
 # ## 1 · Reward bias: which adversarial reward lets the learner reach the goal?
@@ -135,7 +138,7 @@ reward_dir = run_root / "reward"
 reward_runs = sweep(
     "reward",
     run_reward_variant,
-    [dict(variant=v, seed=s, budget=budget, out_dir=str(reward_dir)) for v in REWARD_VARIANTS for s in SEEDS],
+    [dict(variant=v, seed=s, budget=study, out_dir=str(reward_dir)) for v in REWARD_VARIANTS for s in SEEDS],
 )
 reward_rows = [
     {"variant": r["variant"], "seed": r["seed"], "success_rate": r["success_rate"], "steps": r["steps_mean"]}
@@ -210,9 +213,9 @@ plt.show()
 
 # %%
 coverage_runs = sweep(
-    "coverage", run_coverage_variant, [dict(variant=v, seed=s, budget=budget) for v in COVERAGE_VARIANTS for s in SEEDS]
+    "coverage", run_coverage_variant, [dict(variant=v, seed=s, budget=study) for v in COVERAGE_VARIANTS for s in SEEDS]
 )
-coverage_refs = sweep("coverage_reference", coverage_reference, [dict(seed=s, budget=budget) for s in SEEDS])
+coverage_refs = sweep("coverage_reference", coverage_reference, [dict(seed=s, budget=study) for s in SEEDS])
 coverage_rows = [
     {
         "variant": r["variant"],
@@ -294,14 +297,12 @@ plt.show()
 # coordinates (agent x, y; Goal0 x, y), pooled per target.
 
 # %%
-probe_runs = sweep("probes", run_probes, [dict(seed=s, budget=budget) for s in SEEDS])
+probe_runs = sweep("probes", run_probes, [dict(seed=s, budget=study) for s in SEEDS])
 gail_image_probes = sweep(
     "probes_gail_image",
     probe_gail_run,
     [
-        dict(
-            run_dir=str(reward_dir / budget / "infogail" / f"seed{s}"), seed=s, budget=budget, label="CNN (paper), GAIL"
-        )
+        dict(run_dir=str(reward_dir / study / "infogail" / f"seed{s}"), seed=s, budget=study, label="CNN (paper), GAIL")
         for s in SEEDS
     ],
 )
@@ -312,8 +313,8 @@ gail_manyhot_probes = sweep(
         dict(
             seed=s,
             layers=layers,
-            budget=budget,
-            run_dir=str(run_root / "gail_manyhot" / budget / f"layers{layers}" / f"seed{s}"),
+            budget=study,
+            run_dir=str(run_root / "gail_manyhot" / study / f"layers{layers}" / f"seed{s}"),
         )
         for layers in (1, 2)
         for s in SEEDS
@@ -357,7 +358,7 @@ plt.show()
 target_runs = sweep(
     "target",
     run_target_agent,
-    [dict(seed=s, action_type=a, budget=budget) for a in ("discrete", "continuous") for s in SEEDS],
+    [dict(seed=s, action_type=a, budget=study) for a in ("discrete", "continuous") for s in SEEDS],
 )
 target_rows = [
     {
@@ -412,7 +413,7 @@ plt.show()
 # That input is part of the result.
 
 # %%
-mt_runs = sweep("multitask", run_multitask, [dict(seed=s, budget=budget) for s in SEEDS])
+mt_runs = sweep("multitask", run_multitask, [dict(seed=s, budget=study) for s in SEEDS])
 mt_rows = [
     {
         "game": int(g),
@@ -469,7 +470,14 @@ for a, t in targets["game1"].items():
 print(f"games at >= 95% success (seed mean): {targets['games_at_95']} of {len(game_success)}")
 results = {
     "notebook": NAME,
-    "parameters": {"seed": seed, "n_seeds": n_seeds, "quick": quick, "workers": workers, "budget": budget},
+    "parameters": {
+        "seed": seed,
+        "n_seeds": n_seeds,
+        "quick": quick,
+        "workers": workers,
+        "budget": study,
+        "budget_profile": budget,
+    },
     "seeds": SEEDS,
     "reward_bias": {"variants": REWARD_VARIANTS, "rows": reward_rows, "ci": reward_ci, "curves": curve_rows},
     "coverage": {"variants": list(COVERAGE_VARIANTS), "rows": coverage_rows, "ci": coverage_ci | coverage_cos},

@@ -54,6 +54,7 @@
 seed = 0  # first seed; the headline runs use seeds seed .. seed + n_seeds - 1
 n_seeds = 5  # seeds of the headline runs (issue 9: at least 5)
 quick = False  # tiny budgets (and 2 seeds) for the tests
+budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
 workers = 2  # processes for the sweeps, one torch thread each
 
@@ -66,6 +67,7 @@ import pandas as pd
 import torch
 
 from visgail import paths
+from visgail.budgets import budget_parameters, study_budget
 from visgail.env.datasets import expert_dataset
 from visgail.plots.adversarial import plot_budget_curves, plot_reward_field, plot_reward_vs_success
 from visgail.plots.beyond import plot_ci_bars
@@ -79,17 +81,18 @@ from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS
 
 torch.set_num_threads(1)
 NAME = "07_adversarial_imitation_at_scale"
-budget = "quick" if quick else "full"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the issue's sizes replace those above
+study = study_budget(budget, quick)  # the studies' budget: "full" (cpu), "paper" or "quick"
 if quick:
     n_seeds = min(n_seeds, 2)
 SEEDS = list(range(seed, seed + n_seeds))
 ACTION_TYPES = ("discrete", "continuous")
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 run_root = runs_dir / NAME
 timing = {}
-B = BUDGETS[budget]
+B = BUDGETS[study]
 print(
-    f"budget {budget!r}: {B.iterations} iterations x {B.num_envs * B.n_steps} steps = "
+    f"budget {budget!r} (studies: {study!r}): {B.iterations} iterations x {B.num_envs * B.n_steps} steps = "
     f"{B.iterations * B.num_envs * B.n_steps:,} policy env-steps a run; seeds {SEEDS}, {workers} worker(s)"
 )
 
@@ -104,8 +107,8 @@ def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="im
         start=start,
         optimizer=optimizer,
         obs=obs,
-        budget=budget,
-        run_dir=str(run_root / "runs" / budget / name / f"seed{s}"),
+        budget=study,
+        run_dir=str(run_root / "runs" / study / name / f"seed{s}"),
     )
 
 
@@ -113,7 +116,7 @@ def sweep(section, jobs):
     # run_sweep with this notebook's cache folder and workers, timed per section
     t0 = time.perf_counter()
     out = run_sweep(
-        run_adversarial, jobs, cache_dir=run_root / "sweeps" / budget / section, workers=workers, desc=section
+        run_adversarial, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section
     )
     timing[section] = round(time.perf_counter() - t0, 1)
     return out
@@ -412,7 +415,14 @@ for a, t in target.items():
     )
 results = {
     "notebook": NAME,
-    "parameters": {"seed": seed, "n_seeds": n_seeds, "quick": quick, "workers": workers, "budget": budget},
+    "parameters": {
+        "seed": seed,
+        "n_seeds": n_seeds,
+        "quick": quick,
+        "workers": workers,
+        "budget": study,
+        "budget_profile": budget,
+    },
     "seeds": SEEDS,
     "env_steps_per_run": B.iterations * B.num_envs * B.n_steps,
     "n_eval": B.n_eval,

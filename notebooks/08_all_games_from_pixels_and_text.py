@@ -58,6 +58,7 @@ n_seeds = 5  # seeds of the agent, both action types (issue 10: at least 5)
 n_ablation_seeds = 2  # seeds of each ablation (discrete); see "Which runs get how many seeds"
 continuous = False  # also the agent with continuous moves (5 more runs; see "Continuous moves")
 quick = False  # tiny budgets (and 2 seeds) for the tests
+budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
 workers = 2  # processes for the sweep, one torch thread each
 
@@ -73,6 +74,7 @@ from IPython.display import display
 from matplotlib.ticker import ScalarFormatter
 
 from visgail import paths
+from visgail.budgets import budget_parameters, study_budget
 from visgail.env.registry import GAMES
 from visgail.learn.mission_bc import MissionEnvPolicy
 from visgail.plots.beyond import plot_per_game
@@ -92,18 +94,19 @@ from visgail.studies.sweep import run_sweep
 
 torch.set_num_threads(1)
 NAME = "08_all_games_from_pixels_and_text"
-budget = "quick" if quick else "full"
+globals().update(budget_parameters(NAME, budget, quick))  # "paper": the issue's sizes replace those above
+study = study_budget(budget, quick)  # the studies' budget: "full" (cpu), "paper" or "quick"
 if quick:
     n_seeds, n_ablation_seeds = min(n_seeds, 2), min(n_ablation_seeds, 2)
 SEEDS = list(range(seed, seed + n_seeds))
 ABLATION_SEEDS = list(range(seed, seed + n_ablation_seeds))
 ABLATIONS = {"no_memory": "without memory", "concat": "mission concatenated, no FiLM", "image_only": "image only"}
-figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir)
+figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 run_root = runs_dir / NAME
-B = BUDGETS[budget]
+B = BUDGETS[study]
 timing = {}
-print(f"budget {budget!r}: {B.n_demos} demos a game, {B.bc.epochs} BC epochs, {B.n_eval} layouts a game; "
-      f"seeds {SEEDS}, ablation seeds {ABLATION_SEEDS}, {workers} worker(s)")  # fmt: skip
+print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.epochs} BC epochs, "
+      f"{B.n_eval} layouts a game; seeds {SEEDS}, ablation seeds {ABLATION_SEEDS}, {workers} worker(s)")  # fmt: skip
 
 # %% [markdown]
 # ## Which runs get how many seeds
@@ -119,16 +122,16 @@ print(f"budget {budget!r}: {B.n_demos} demos a game, {B.bc.epochs} BC epochs, {B
 # %%
 ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
 jobs = all_games_jobs(
-    SEEDS, budget=budget, variants=("film",), action_types=ACTION_TYPES, run_root=str(run_root / "runs")
+    SEEDS, budget=study, variants=("film",), action_types=ACTION_TYPES, run_root=str(run_root / "runs")
 ) + all_games_jobs(
     ABLATION_SEEDS,
-    budget=budget,
+    budget=study,
     variants=tuple(ABLATIONS),
     action_types=("discrete",),
     run_root=str(run_root / "runs"),
 )
 t0 = time.perf_counter()
-runs = run_sweep(run_all_games, jobs, cache_dir=run_root / "sweeps" / budget / "runs", workers=workers, desc="runs")
+runs = run_sweep(run_all_games, jobs, cache_dir=run_root / "sweeps" / study / "runs", workers=workers, desc="runs")
 timing["runs"] = round(time.perf_counter() - t0, 1)
 agent = {a: sorted((r for r in runs if r["variant"] == "film" and r["action_type"] == a), key=lambda r: r["seed"])
          for a in ACTION_TYPES}  # fmt: skip
@@ -245,7 +248,7 @@ plt.show()
 # shows each first frame and the path walked.
 
 # %%
-policy = load_mission_policy(run_root / "runs" / budget / "film_discrete" / f"seed{seed}" / "bc.pt")
+policy = load_mission_policy(run_root / "runs" / study / "film_discrete" / f"seed{seed}" / "bc.pt")
 gallery = {}
 for g in ALL_GAMES:
     env = gym.make(GAMES[g], obs_type="image", action_type="discrete", render_mode="rgb_array")
@@ -316,7 +319,8 @@ results = {
         "workers": workers,
     },  # fmt: skip
     "action_types": list(ACTION_TYPES),
-    "budget": budget,
+    "budget": study,
+    "budget_profile": budget,
     "seeds": SEEDS,
     "ablation_seeds": ABLATION_SEEDS,
     "n_eval": B.n_eval,

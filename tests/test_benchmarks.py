@@ -50,6 +50,10 @@ def test_bench_train_writes_its_json(tmp_path):
         "--repeats",
         "1",
         "--no-iteration-0",
+        "--kernel-seconds",
+        "0",
+        "--kernel-max-batch",
+        "64",
         "--out",
         str(out),
     ]
@@ -58,6 +62,38 @@ def test_bench_train_writes_its_json(tmp_path):
     assert data["iteration_s"] > 0 and data["floor_s"] > 0
     assert abs(data["ratio"] - data["iteration_s"] / data["floor_s"]) < 1e-6
     assert data["repeats"][0]["flop_pass_matches_timed_pass"] is True
+    # the kernel floor: every FLOP the counter saw is priced by layer, each layer at a rate measured here
+    row = data["repeats"][0]
+    assert row["layer_flops_match_counter"] is True
+    layers = data["kernel_layers"]
+    assert {"conv 32x3x5x5", "conv 64x32x3x3", "linear 256x9216"} <= set(layers)
+    assert abs(sum(v["gflop"] for v in layers.values()) - row["gflop"]) < 1e-6 * row["gflop"]
+    assert all(v["gflop_s"] > 0 and v["floor_s"] >= 0 for v in layers.values())
+    assert abs(data["kernel_floor_s"] - sum(v["floor_s"] for v in layers.values())) < 1e-9
+    assert abs(data["kernel_ratio"] - data["iteration_s"] / data["kernel_floor_s"]) < 1e-6
     row = data["keypoint_ppo"]["1"]
     assert data["keypoint_ppo_steps_per_s"] == row["steps_per_s"] > 0
     assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]
+
+
+def test_bench_budget_builds_the_paper_configs_and_its_json_adds_up():
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_budget
+
+    from visgail.budgets import PAPER
+
+    c04 = bench_budget.gail_config("04_generalization_quiver", goal_pos=(5, 5))
+    p04 = PAPER["04_generalization_quiver"]
+    assert (c04.iterations, c04.num_envs, c04.n_steps) == (p04["gail_iterations"], 10, 300)
+    assert (c04.wgan.batch_size, c04.wgan.warmup_iters, c04.wgan.critic_iters) == (500, 120, 10)
+    assert c04.trpo.value_epochs == p04["value_epochs"] and c04.goal_pos == (5, 5)
+    assert bench_budget.WARMUP_STEPS == [120, 100, 80, 60, 40, 20]
+    data = json.loads((ROOT / "benchmarks" / "results" / "budget.json").read_text())
+    units, notebooks = data["units"], data["notebooks"]
+    gail = units["04 image GAIL from BC"]
+    assert gail["run_cpu_s"] == gail["iterations"] * gail["iteration_cpu_s"] + gail["warmup_extra_cpu_s"]
+    expected = (gail["run_cpu_s"] + units["04 BC"]["run_cpu_s"]) / 3600
+    assert abs(notebooks["04_generalization_quiver"]["cpu_hours"] - expected) < 1e-9
+    for row in notebooks.values():
+        walls = row["wall_hours_on_workers"]
+        assert row["cpu_hours"] > 0 and all(0 < w <= row["cpu_hours"] + 1e-12 for w in walls.values())

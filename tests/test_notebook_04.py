@@ -2,7 +2,9 @@
 
 The notebook runs once per session in quick mode into a temporary ``output_dir``
 (``quick_04``, shared with tests/test_notebook_05.py, which evaluates the models it
-saves); the committed full-run figures and results must stay untouched.
+saves); the committed full-run figures and results must stay untouched. It runs with
+``budget="paper"``: quick mode keeps the tests' sizes, and the outputs go into the
+``paper/`` subfolders (``visgail.budgets``), which 05 must then read.
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ def quick_04(tmp_path_factory):
     if "04" not in _RUNS:
         out = tmp_path_factory.mktemp("nb04")
         before = committed_outputs()
-        nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out)}, timeout=180)
+        nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out), "budget": "paper"}, timeout=180)
         _RUNS["04"] = (nb, out, before)
     return _RUNS["04"]
 
@@ -49,7 +51,7 @@ def run04(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def res(run04):
-    return json.loads((run04[1] / "results" / f"{NAME}.json").read_text())
+    return json.loads((run04[1] / "results" / "paper" / f"{NAME}.json").read_text())
 
 
 @pytest.mark.notebook
@@ -60,7 +62,7 @@ def test_quick_run_leaves_committed_outputs_alone(run04):
 @pytest.mark.notebook
 @pytest.mark.parametrize("name", FIGURES)
 def test_figures_are_valid_pngs(run04, name):
-    path = run04[1] / "figures" / name
+    path = run04[1] / "figures" / "paper" / name
     data = path.read_bytes()
     assert data[:8] == PNG_SIGNATURE and len(data) > 10_000
     with Image.open(path) as im:
@@ -87,6 +89,7 @@ def test_results_keys_and_quick_parameters(res):
         "checkpoints",
     }
     assert res["notebook"] == NAME and res["parameters"]["quick"] is True
+    assert res["parameters"]["budget"] == "paper"
     assert {k: res["parameters"][k] for k in QUICK} == QUICK
     changed = res["settings"]["differs_from_reference"]
     assert changed["critic_batch"] == {"ours": 64, "reference": 500, "source": "InfoGAIL models.py"}

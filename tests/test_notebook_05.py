@@ -27,9 +27,9 @@ def run05(tmp_path_factory):
     for sub in ("results", "runs"):  # only what notebook 04 leaves for 05
         shutil.copytree(out04 / sub, out / sub)
     before = committed_outputs()
-    nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out)}, timeout=180)
-    res = json.loads((out / "results" / f"{NAME}.json").read_text())
-    res04 = json.loads((out04 / "results" / "04_generalization_quiver.json").read_text())
+    nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out), "budget": "paper"}, timeout=180)
+    res = json.loads((out / "results" / "paper" / f"{NAME}.json").read_text())
+    res04 = json.loads((out04 / "results" / "paper" / "04_generalization_quiver.json").read_text())
     return nb, out, before, res, res04
 
 
@@ -40,7 +40,7 @@ def test_quick_run_leaves_committed_outputs_alone(run05):
 
 @pytest.mark.notebook
 def test_figure_is_a_valid_png(run05):
-    path = run05[1] / "figures" / "05_step_distributions.png"
+    path = run05[1] / "figures" / "paper" / "05_step_distributions.png"
     with Image.open(path) as im:
         im.verify()
     with Image.open(path) as im:
@@ -79,3 +79,14 @@ def test_it_evaluates_the_models_notebook_04_saved(run05):
 def test_refuses_to_run_without_notebook_04(tmp_path):
     with pytest.raises(papermill.PapermillExecutionError, match="run notebook 04_generalization_quiver first"):
         run_notebook(NAME, {"quick": True, "output_dir": str(tmp_path)}, timeout=60)
+
+
+@pytest.mark.notebook
+def test_paper_budget_reads_only_the_paper_run_of_04(run05):
+    """04's paper-budget run (the fixture) lies under results/paper/; a CPU-budget 05 on
+    the same folder finds no CPU run of 04 and says so instead of mixing the two."""
+    out = run05[1]
+    assert run05[3]["parameters"]["budget"] == "paper"
+    assert not (out / "results" / "04_generalization_quiver.json").exists()
+    with pytest.raises(papermill.PapermillExecutionError, match="with the same output_dir and budget"):
+        run_notebook(NAME, {"quick": True, "output_dir": str(out)}, timeout=60)

@@ -109,6 +109,27 @@ def test_generalisation_verdicts_use_the_cosine_thresholds(tmp_path):
     assert "critic_batch 64 (was 500)" in text
 
 
+def test_paper_budget_verdicts_stand_beside_the_cpu_ones(tmp_path):
+    """A notebook-04 run at the paper's budget (results/paper/) gets its own Fig. 6 and 7
+    rows in the CPU report, computed from its own numbers; without one there are none."""
+    text = report(tmp_path, {"04_generalization_quiver": results_04()})
+    assert "at the paper's budget" not in text
+    paper_dir = tmp_path / "results" / "paper"
+    paper_dir.mkdir()
+    (paper_dir / "04_generalization_quiver.json").write_text(json.dumps(results_04(unvisited_cos=0.8)))
+    text = report(tmp_path, {"04_generalization_quiver": results_04()})
+    assert line(text, "Fig. 6: InfoGAIL after 150 iterations acts about randomly off the expert's cells |").endswith(
+        "reproduced: no generalisation; learned the expert's cells |"
+    )
+    assert line(
+        text, "Fig. 6: InfoGAIL after 150 iterations acts about randomly off the expert's cells, at the paper's budget"
+    ).endswith("differs: it generalises; learned the expert's cells |")
+    summary = text.split("\n## 3.1", 1)[0]
+    assert summary.count("at the paper's budget") == 2  # Figs. 6 and 7
+    paper_report = make_report.build_report(paper_dir, tmp_path / "figures", tmp_path / "paper" / "r.md")
+    assert "at the paper's budget" not in paper_report  # the paper report itself has one set of rows
+
+
 def test_quick_results_are_flagged_and_unknown_layouts_not_recognised(tmp_path):
     quick = results_05()
     quick["parameters"]["quick"] = True

@@ -37,6 +37,8 @@ class Report:
         self.lines: list[str] = []
         self.summary: list[tuple[str, str, str]] = []
         self.section = ""
+        self.results: Path | None = None
+        """The results folder being reported (set by ``guarded``)."""
 
     def add(self, *lines: str) -> None:
         self.lines.extend(lines)
@@ -111,6 +113,7 @@ def guarded(title: str, notebook: str) -> Callable:
     def wrap(fn: Callable[[Report, dict], None]) -> Callable[[Report, Path], None]:
         def section(rep: Report, results: Path) -> None:
             res = load(results, notebook)
+            rep.results = results
             if not heading(rep, title, notebook, res):
                 return
             try:

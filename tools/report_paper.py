@@ -20,9 +20,12 @@ from report_core import (
     WHY_TRAINED,
     Report,
     guarded,
+    load,
     mean_verdict,
     pm,
 )
+
+NB_04 = "04_generalization_quiver"
 
 
 @guarded("3.1 · The games and the renderer (Fig. 1b)", "01_environment_rendering")
@@ -122,7 +125,7 @@ def section_02(rep: Report, res: dict) -> None:
     )
 
 
-@guarded("4.2 · Generalisation (Figs. 5-7)", "04_generalization_quiver")
+@guarded("4.2 · Generalisation (Figs. 5-7)", NB_04)
 def section_04(rep: Report, res: dict) -> None:
     rep.figure("04_expert_distribution.png", "Our Fig. 5: the expert's state-action distribution")
     rep.figure("04_quiver_infogail.png", "Our Fig. 6: InfoGAIL's actions over the grid")
@@ -144,22 +147,10 @@ def section_04(rep: Report, res: dict) -> None:
         f"{frac:.0%} of actions within 15 deg of the bearing (median {dist['median_gap_deg']:.1f} deg)",
         "reproduced" if frac >= PEAKED_FRAC else f"differs: below {PEAKED_FRAC:.0%}",
     )
-    for key, fig, what in (
-        ("infogail", "Fig. 6", f"InfoGAIL after {res['infogail']['iterations']:d} iterations"),
-        ("bc", "Fig. 7", "BC"),
-    ):
-        vis, unv = agree[key]["visited"]["mean_cos"], agree[key]["unvisited"]["mean_cos"]
-        learned = "learned the expert's cells" if vis >= LEARNED_COS else "did not fully learn the expert's cells"
-        bc_vis = agree["bc"]["visited"]["mean_cos"]
-        if key == "infogail" and vis < bc_vis:
-            learned += f" (it started from BC's {bc_vis:+.2f} there and lost some of it)"
-        verdict = "reproduced: no generalisation" if unv < GENERALISES_COS else "differs: it generalises"
-        rep.row(
-            f"{fig}: {what} acts about randomly off the expert's cells",
-            "no generalisation (picture)",
-            f"mean cos {unv:+.2f} unvisited, {vis:+.2f} visited",
-            f"{verdict}; {learned}",
-        )
+    _generalisation_rows(rep, res, "")
+    paper_budget = load(rep.results / "paper", NB_04) if rep.results is not None else None
+    if paper_budget is not None and rep.results.name != "paper":
+        _generalisation_rows(rep, paper_budget, ", at the paper's budget")
     rep.add(
         "",
         "Steps to the goal with Goal0 at (5, 5) (the paper gives no numbers for these layouts):",
@@ -181,6 +172,27 @@ def section_04(rep: Report, res: dict) -> None:
         + ", ".join(f"{k} {v['ours']} (was {v['reference']})" for k, v in sorted(changed.items()))
         + ".",
     )
+
+
+def _generalisation_rows(rep: Report, res: dict, where: str) -> None:
+    """The Fig. 6 and Fig. 7 verdict rows of one notebook-04 run (``where`` names its budget)."""
+    agree = res["agreement"]
+    for key, fig, what in (
+        ("infogail", "Fig. 6", f"InfoGAIL after {res['infogail']['iterations']:d} iterations"),
+        ("bc", "Fig. 7", "BC"),
+    ):
+        vis, unv = agree[key]["visited"]["mean_cos"], agree[key]["unvisited"]["mean_cos"]
+        learned = "learned the expert's cells" if vis >= LEARNED_COS else "did not fully learn the expert's cells"
+        bc_vis = agree["bc"]["visited"]["mean_cos"]
+        if key == "infogail" and vis < bc_vis:
+            learned += f" (it started from BC's {bc_vis:+.2f} there and lost some of it)"
+        verdict = "reproduced: no generalisation" if unv < GENERALISES_COS else "differs: it generalises"
+        rep.row(
+            f"{fig}: {what} acts about randomly off the expert's cells{where}",
+            "no generalisation (picture)",
+            f"mean cos {unv:+.2f} unvisited, {vis:+.2f} visited",
+            f"{verdict}; {learned}",
+        )
 
 
 @guarded("4.2 · Steps to the goal (the table)", "05_step_count_comparison")

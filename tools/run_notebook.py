@@ -1,9 +1,14 @@
-"""Run one notebook headlessly through papermill at its default (paper) settings.
+"""Run one notebook headlessly through papermill at its default settings.
 
     python tools/run_notebook.py 01_environment_rendering [-p quick true] [-p seed 1]
+    python tools/run_notebook.py 04_generalization_quiver --budget paper
 
 The executed copy goes to build/notebooks/ (ignored by git); the notebook itself writes
-its figures into figures/ and its numbers into results/. Prints the wall time.
+its figures into figures/ and its numbers into results/. ``--budget paper`` sets the
+notebook's ``budget`` parameter (``visgail.budgets``): the paper's sizes, written to
+figures/paper/, results/paper/ and runs/paper/ (executed copy: build/notebooks/paper/);
+a notebook that trains nothing (01) has no such parameter and runs as it is. Prints the
+wall time.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 from visgail import paths  # noqa: E402
+from visgail.budgets import BUDGETS, budget_subdir, check_budget  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,7 +39,14 @@ def main(argv: list[str] | None = None) -> int:
         help="papermill parameter; VALUE is parsed as JSON when it can be",
     )
     parser.add_argument("--timeout", type=int, default=3600, help="per-cell timeout in seconds")
+    parser.add_argument(
+        "--budget", default="cpu", help=f"budget profile, one of {list(BUDGETS)} (default cpu; see visgail.budgets)"
+    )
     args = parser.parse_args(argv)
+    try:
+        check_budget(args.budget)
+    except ValueError as err:
+        parser.error(str(err))
     import papermill
 
     src = paths.NOTEBOOKS / f"{args.name}.ipynb"
@@ -46,7 +59,11 @@ def main(argv: list[str] | None = None) -> int:
             params[key] = json.loads(value)
         except json.JSONDecodeError:
             params[key] = value
-    out = paths.BUILD / "notebooks" / src.name
+    if "budget" in papermill.inspect_notebook(str(src)):
+        params.setdefault("budget", args.budget)
+    elif args.budget != "cpu":
+        print(f"{args.name} trains nothing and has no budget parameter: run as it is", flush=True)
+    out = paths.BUILD / "notebooks" / budget_subdir(params.get("budget", "cpu")) / src.name
     out.parent.mkdir(parents=True, exist_ok=True)
     start = time.perf_counter()
     papermill.execute_notebook(

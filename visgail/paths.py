@@ -11,6 +11,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+from visgail.budgets import budget_subdir
+
 
 def find_root(env: dict[str, str] | os._Environ = os.environ, package_dir: Path | None = None) -> Path:
     """The project root by the rule in this module's docstring."""
@@ -36,11 +38,13 @@ BUILD: Path = ROOT / "build"
 """Executed notebook copies (ignored by git)."""
 
 
-def output_dirs(output_dir: str | Path = "") -> tuple[Path, Path, Path]:
-    """``(figures, results, runs)`` folders for a notebook's ``output_dir`` parameter:
-    the repository's own for ``""``, else subfolders of ``output_dir`` (the tests send
-    quick-mode outputs there so the committed full-run files are never overwritten)."""
-    if not output_dir:
-        return FIGURES, RESULTS, RUNS
-    base = Path(output_dir)
-    return base / "figures", base / "results", base / "runs"
+def output_dirs(output_dir: str | Path = "", budget: str = "cpu") -> tuple[Path, Path, Path]:
+    """``(figures, results, runs)`` folders for a notebook's ``output_dir`` and ``budget``
+    parameters: the repository's own for ``""``, else subfolders of ``output_dir`` (the
+    tests send quick-mode outputs there so the committed full-run files are never
+    overwritten); a ``"paper"`` budget writes into a ``paper/`` subfolder of each
+    (``visgail.budgets.budget_subdir``), so the committed CPU-budget files stay."""
+    sub = budget_subdir(budget)
+    base = Path(output_dir) if output_dir else None
+    dirs = (FIGURES, RESULTS, RUNS) if base is None else (base / "figures", base / "results", base / "runs")
+    return tuple(d / sub if sub else d for d in dirs)

@@ -133,7 +133,11 @@ BUDGETS: dict[str, AdversarialBudget] = {
         num_envs=16,
         n_steps=128,
     ),
+    "paper": AdversarialBudget(iterations=490, eval_every=49),
 }
+"""``"full"``: notebook 07's CPU budget; ``"paper"``: the 1,003,520 policy steps a run that
+issue 9 asks for (``490 x 2048``), with the curve point every 49 iterations (the paper's
+own setting here is its data: 100 demonstrations, no expert queries)."""
 
 
 def adversarial_config(

@@ -145,6 +145,8 @@ BUDGETS: dict[str, AllGamesBudget] = {
         bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1),
     ),
 }
+BUDGETS["paper"] = BUDGETS["full"]  # the paper fixes no size for this study; notebook 08's "paper"
+# profile adds seeds and the continuous runs instead (visgail.budgets.PAPER)
 
 VARIANTS: dict[str, MissionPolicyConfig] = {
     "film": MissionPolicyConfig(),

@@ -56,7 +56,7 @@ from visgail.studies.action_field import (
 from visgail.studies.results import choose_budget, jsonable
 
 VARIANTS: tuple[str, ...] = ("bc", "dart", "spawn_anywhere", "dagger")
-BUDGETS: tuple[str, ...] = ("full", "quick")
+BUDGETS: tuple[str, ...] = ("full", "quick", "paper")
 GOAL: tuple[int, int] = (5, 5)
 SPAWN_RADIUS: float = 3
 
@@ -103,6 +103,7 @@ COVERAGE_BUDGETS: dict[str, CoverageBudget] = {
         ),
     ),
 }
+COVERAGE_BUDGETS["paper"] = COVERAGE_BUDGETS["full"]  # the paper fixes no size for this study (visgail.budgets)
 
 
 def _bc_epochs(n_frames: int, samples: int, val_fraction: float) -> int:

@@ -47,6 +47,7 @@ BUDGETS: dict[str, tuple[dict, int]] = {
     ),
 }
 """``run_multitask`` budgets: config overrides and evaluation layouts per game."""
+BUDGETS["paper"] = BUDGETS["full"]  # the paper fixes no size for this study (visgail.budgets)
 
 
 def run_multitask(seed: int, *, budget: str = "full", games=ALL_GAMES, progress: bool = False) -> dict:

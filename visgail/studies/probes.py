@@ -66,6 +66,7 @@ BUDGETS: dict[str, ProbeBudget] = {
         n_layouts=40, cells_per_layout=3, n_folds=3, n_demos=10, cnn_epochs=2, manyhot_epochs=5, keypoint_epochs=10
     ),
 }
+BUDGETS["paper"] = BUDGETS["full"]  # the paper fixes no size for the probes (visgail.budgets)
 BC_RECIPE = dict(batch_size=64, lr=1e-3, lr_decay=1.0, loss="nll")
 """BC settings for the probed policies (discrete actions): the recipe under which the
 cell-keypoint policy solves Game 1 (``visgail.learn.keypoints``), used for every encoder."""
@@ -219,9 +220,11 @@ def probe_gail_run(
 GAIL_BUDGETS: dict[str, dict] = {
     "full": dict(iterations=25, num_envs=10, n_steps=32, critic_batch=64, warmup_iters=30, warmup_decrement=5),
     "quick": dict(iterations=2, num_envs=4, n_steps=8, critic_batch=16, warmup_iters=3, warmup_decrement=1),
+    "paper": dict(iterations=75, num_envs=10, n_steps=300, critic_batch=500, warmup_iters=120, warmup_decrement=20),
 }
 """``gail_manyhot_probe`` sizes: notebook 02's many-hot GAIL run (WGAN critic, InfoGAIL
-reward, shared encoder) with fewer iterations (25 instead of 75: CPU budget)."""
+reward, shared encoder) with fewer iterations (25 instead of 75: CPU budget); ``"paper"``: notebook 02's run at
+``visgail.budgets.PAPER``'s sizes."""
 
 
 def gail_manyhot_probe(seed: int, *, layers: int, budget: str = "full", run_dir: str | Path) -> dict:

@@ -102,6 +102,14 @@ class Budget:
     """Warm-up iterations (InfoGAIL: 6)."""
     n_eval: int
     """Evaluation layouts."""
+    warmup_decrement: int = 10
+    """Fewer critic steps in each warm-up iteration (InfoGAIL: 20)."""
+    value_epochs: int = 2
+    """Value-baseline passes per iteration (``TRPOConfig``'s default: 5)."""
+    bc_batch_size: int = 128
+    """BC minibatch (InfoGAIL: 1600)."""
+    bc_lr: float = 1e-3
+    """BC learning rate (InfoGAIL: 1e-4)."""
 
 
 BUDGETS: dict[str, Budget] = {
@@ -129,9 +137,26 @@ BUDGETS: dict[str, Budget] = {
         warmup_iterations=1,
         n_eval=4,
     ),
+    "paper": Budget(
+        n_demos=1000,
+        bc_epochs=1000,
+        iterations=150,
+        num_envs=10,
+        n_steps=300,
+        critic_batch=500,
+        critic_iters=10,
+        warmup_iters=120,
+        warmup_iterations=6,
+        n_eval=1000,
+        warmup_decrement=20,
+        value_epochs=5,
+        bc_batch_size=1600,
+        bc_lr=1e-4,
+    ),
 }
 """``"full"``: the notebook's runs (about 40-50 CPU s each, plus 13 s of BC per seed);
-``"quick"``: about 2 s, for tests."""
+``"quick"``: about 2 s, for tests; ``"paper"``: Section 4.2's sizes and InfoGAIL's
+(``visgail.budgets``)."""
 
 
 def _budget(budget: str) -> Budget:
@@ -155,11 +180,11 @@ def variant_config(variant: str, budget: str = "full") -> GAILConfig:
             batch_size=b.critic_batch,
             critic_iters=b.critic_iters,
             warmup_iters=b.warmup_iters,
-            warmup_decrement=10,
+            warmup_decrement=b.warmup_decrement,
             warmup_iterations=b.warmup_iterations,
         ),
         airl=AIRLConfig(batch_size=b.critic_batch, steps=b.critic_iters),
-        trpo=TRPOConfig(fvp_subsample=0.1, value_epochs=2),
+        trpo=TRPOConfig(fvp_subsample=0.1, value_epochs=b.value_epochs),
         checkpoint_every=5,
         **VARIANTS[variant],
     )
@@ -195,7 +220,9 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
     venv.close()
     torch.manual_seed(seed)
     policy = build_policy(variant_config("infogail", budget), obs_shape)
-    result = train_bc(policy, demos, BCConfig(epochs=b.bc_epochs, batch_size=128, lr=1e-3), seed=seed, progress=False)
+    result = train_bc(
+        policy, demos, BCConfig(epochs=b.bc_epochs, batch_size=b.bc_batch_size, lr=b.bc_lr), seed=seed, progress=False
+    )
     bc_cpu = time.process_time() - t0
     ev = _evaluate(policy, seed, b.n_eval)
     record = {
@@ -261,7 +288,7 @@ def run_reward_variant(
     Args:
         variant: a key of ``VARIANTS``.
         seed: BC and GAIL seed.
-        budget: ``"full"`` (the notebook's; see ``BUDGETS``) or ``"quick"`` (tests).
+        budget: ``"full"`` (the notebook's; see ``BUDGETS``), ``"paper"`` or ``"quick"`` (tests).
         out_dir: BC starts go to ``out_dir/``, GAIL runs to ``out_dir/{budget}/{variant}/seed{seed}/``
             (``train_gail``'s checkpoint and metrics: an interrupted call resumes).
         data_dir: where the demonstrations are cached (default ``data/``).

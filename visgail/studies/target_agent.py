@@ -103,6 +103,7 @@ TARGET_BUDGETS: dict[str, TargetBudget] = {
         n_val=10,
     ),
 }
+TARGET_BUDGETS["paper"] = TARGET_BUDGETS["full"]  # the paper fixes no size for this study (visgail.budgets)
 
 
 def load_target_policy(path: str | Path) -> Policy:

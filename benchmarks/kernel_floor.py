@@ -1,0 +1,177 @@
+"""The kernel floor of a GAIL iteration: each layer's FLOPs at the best rate torch reaches
+for that layer on this machine.
+
+The matmul floor of ``bench_train.py`` prices every FLOP at a 2048x2048 float32 matmul's
+rate. Torch's convolution kernels on this CPU run well below that rate, so the kernel
+floor prices each layer's FLOPs at the best rate that layer itself reaches here instead:
+
+1. ``LayerRecorder`` replays an iteration and sorts the FLOPs of every convolution and
+   matrix product (forward, backward and the Fisher products' ``jvp`` / ``vjp``; counted
+   with ``torch.utils.flop_counter``'s own formulas) by layer. A convolution is known by
+   its weight's shape; a matrix product by the ``(out, in)`` shape of the ``nn.Linear``
+   whose weight, or weight gradient, it multiplies. Anything else goes to ``"other"``.
+2. ``best_rate`` times each layer alone, forward and backward, at several batch sizes and,
+   for convolutions, in both memory formats (contiguous and channels-last). It keeps the
+   highest rate.
+3. ``kernel_floor_s = sum(FLOPs of layer / best rate of layer)``. ``"other"`` is priced at
+   the matmul rate.
+
+The floor assumes that each layer runs at its best batch size and format. No single
+training loop can do that for every layer at once, so the floor is a bound. It is also
+honest about this CPU's slow convolutions, which the matmul floor is not.
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from collections import defaultdict
+from collections.abc import Iterable
+
+import torch
+from torch import nn
+from torch.utils._python_dispatch import TorchDispatchMode
+from torch.utils.flop_counter import FlopCounterMode, flop_registry
+
+aten = torch.ops.aten
+CONV_OPS = {aten.convolution, aten.convolution_backward}
+MATMUL_OPS = {aten.mm, aten.addmm, aten.bmm, aten.baddbmm}
+BATCHES_CONV = (64, 256, 1024)
+BATCHES_LINEAR = (64, 256, 1024, 4096)
+
+
+def layer_key(module: nn.Module) -> str | None:
+    """``"conv W0xW1xW2xW3"`` or ``"linear OUTxIN"`` for a layer of ours, else None."""
+    if isinstance(module, nn.Conv2d):
+        return "conv " + "x".join(map(str, module.weight.shape))
+    if isinstance(module, nn.Linear):
+        return f"linear {module.out_features}x{module.in_features}"
+    return None
+
+
+class LayerRecorder(TorchDispatchMode):
+    """FLOPs of every convolution and matrix product while active, by layer (module
+    docstring). ``layers`` maps each key to one module of that shape; ``inputs`` keeps a
+    convolution's per-frame input shape, as first seen."""
+
+    def __init__(self, modules: Iterable[nn.Module]) -> None:
+        super().__init__()
+        self.layers: dict[str, nn.Module] = {}
+        for m in modules:
+            key = layer_key(m)
+            if key is not None:
+                self.layers.setdefault(key, m)
+        self.linear_shapes = {tuple(m.weight.shape): k for k, m in self.layers.items() if isinstance(m, nn.Linear)}
+        self.flops: dict[str, float] = defaultdict(float)
+        self.inputs: dict[str, tuple[int, ...]] = {}
+
+    def _conv_key(self, func, args) -> str:
+        weight = args[1] if func._overloadpacket is aten.convolution else args[2]
+        key = "conv " + "x".join(map(str, weight.shape))
+        if func._overloadpacket is aten.convolution:
+            self.inputs.setdefault(key, tuple(args[0].shape[1:]))
+        return key if key in self.layers else "other"
+
+    def _matmul_key(self, args, out) -> str:
+        for t in (args[-1], out, args[-2]):
+            shape = tuple(t.shape[-2:])
+            for s in (shape, shape[::-1]):
+                if s in self.linear_shapes:
+                    return self.linear_shapes[s]
+        return "other"
+
+    def __torch_dispatch__(self, func, types, args=(), kwargs=None):
+        kwargs = kwargs or {}
+        out = func(*args, **kwargs)
+        packet = func._overloadpacket
+        if packet in flop_registry and (packet in CONV_OPS or packet in MATMUL_OPS):
+            flops = flop_registry[packet](*args, **kwargs, out_val=out)
+            key = self._conv_key(func, args) if packet in CONV_OPS else self._matmul_key(args, out)
+            self.flops[key] += flops
+        elif packet in flop_registry:
+            self.flops["other"] += flop_registry[packet](*args, **kwargs, out_val=out)
+        return out
+
+
+def _time_step(step, seconds: float) -> float:
+    step()
+    times: list[float] = []
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end or len(times) < 3:
+        t = time.perf_counter()
+        step()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times)
+
+
+def best_rate(
+    module: nn.Module, input_shape: tuple[int, ...], seconds: float = 0.3, max_batch: int | None = None
+) -> dict:
+    """The best forward + backward FLOP rate of ``module`` (a copy of it) over the batch
+    sizes (up to ``max_batch``) and, for convolutions, memory formats of the module docstring."""
+    conv = isinstance(module, nn.Conv2d)
+    layer = type(module)(**_layer_args(module))
+    formats = (torch.contiguous_format, torch.channels_last) if conv else (torch.contiguous_format,)
+    batches = [b for b in (BATCHES_CONV if conv else BATCHES_LINEAR) if max_batch is None or b <= max_batch]
+    best = {"gflop_s": 0.0}
+    for batch in batches or [max_batch]:
+        for fmt in formats:
+            x = torch.randn(batch, *input_shape)
+            net = layer
+            if conv:
+                x, net = x.contiguous(memory_format=fmt), layer.to(memory_format=fmt)
+            x.requires_grad_(True)
+
+            def step(x=x, net=net):
+                net.zero_grad(set_to_none=True)
+                x.grad = None
+                net(x).sum().backward()
+
+            with FlopCounterMode(display=False) as counter:
+                step()
+            seconds_per = _time_step(step, seconds)
+            rate = counter.get_total_flops() / seconds_per / 1e9
+            if rate > best["gflop_s"]:
+                best = {"gflop_s": rate, "batch": batch, "channels_last": fmt is torch.channels_last}
+    return best
+
+
+def _layer_args(module: nn.Module) -> dict:
+    if isinstance(module, nn.Conv2d):
+        return dict(
+            in_channels=module.in_channels,
+            out_channels=module.out_channels,
+            kernel_size=module.kernel_size,
+            stride=module.stride,
+            padding=module.padding,
+        )
+    return dict(in_features=module.in_features, out_features=module.out_features)
+
+
+class LayerRates:
+    """``best_rate`` per layer key, measured on first use and kept (one per thread count)."""
+
+    def __init__(self, seconds: float = 0.3, max_batch: int | None = None) -> None:
+        self.seconds, self.max_batch = seconds, max_batch
+        self.rates: dict[str, dict] = {}
+
+    def get(self, key: str, module: nn.Module, input_shape: tuple[int, ...]) -> dict:
+        if key not in self.rates:
+            self.rates[key] = best_rate(module, input_shape, self.seconds, self.max_batch)
+        return self.rates[key]
+
+
+def kernel_floor(recorder: LayerRecorder, matmul_gflop_s: float, rates: LayerRates | None = None) -> dict:
+    """The floor of the recorded FLOPs: per layer its GFLOP, best rate and floor seconds,
+    and the total ``floor_s``."""
+    rates = LayerRates() if rates is None else rates
+    layers: dict[str, dict] = {}
+    for key, flops in sorted(recorder.flops.items()):
+        if key == "other":
+            rate = {"gflop_s": matmul_gflop_s, "batch": None, "channels_last": None, "priced_as": "matmul"}
+        else:
+            module = recorder.layers[key]
+            shape = recorder.inputs.get(key) if isinstance(module, nn.Conv2d) else (module.in_features,)
+            rate = rates.get(key, module, shape)
+        layers[key] = {"gflop": flops / 1e9, **rate, "floor_s": flops / (rate["gflop_s"] * 1e9)}
+    return {"floor_s": sum(v["floor_s"] for v in layers.values()), "layers": layers}
