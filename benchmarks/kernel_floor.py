@@ -7,14 +7,18 @@ floor prices each layer's FLOPs at the best rate that layer itself reaches here 
 
 1. ``LayerRecorder`` replays an iteration and sorts the FLOPs of every convolution and
    matrix product (forward, backward and the Fisher products' ``jvp`` / ``vjp``; counted
-   with ``torch.utils.flop_counter``'s own formulas) by layer. A convolution is known by
-   its weight's shape; a matrix product by the ``(out, in)`` shape of the ``nn.Linear``
-   whose weight, or weight gradient, it multiplies. Anything else goes to ``"other"``.
-2. ``best_rate`` times each layer alone, forward and backward, at several batch sizes and,
+   with ``torch.utils.flop_counter``'s own formulas) by layer and pass. A convolution is
+   known by its weight's shape; its passes are ``fwd``, ``bwd`` (weight gradient only, as
+   for the first layer, whose input is the frame) and ``bwd+input``. A matrix product is
+   known by the ``(out, in)`` shape of the ``nn.Linear`` whose weight, or weight gradient,
+   it multiplies: ``addmm`` is its ``fwd``, ``mm`` its ``bwd+input``. Anything else goes
+   to ``"other"``.
+2. ``best_rate`` times each (layer, pass) alone, the forward as in training (autograd
+   recording) and the backward repeated on one retained graph, at several batch sizes and,
    for convolutions, in both memory formats (contiguous and channels-last). It keeps the
    highest rate.
-3. ``kernel_floor_s = sum(FLOPs of layer / best rate of layer)``. ``"other"`` is priced at
-   the matmul rate.
+3. ``kernel_floor_s = sum(FLOPs of (layer, pass) / its best rate)``. ``"other"`` is priced
+   at the matmul rate.
 
 The floor assumes that each layer runs at its best batch size and format. No single
 training loop can do that for every layer at once, so the floor is a bound. It is also
@@ -66,18 +70,21 @@ class LayerRecorder(TorchDispatchMode):
         self.inputs: dict[str, tuple[int, ...]] = {}
 
     def _conv_key(self, func, args) -> str:
-        weight = args[1] if func._overloadpacket is aten.convolution else args[2]
+        forward = func._overloadpacket is aten.convolution
+        weight = args[1] if forward else args[2]
         key = "conv " + "x".join(map(str, weight.shape))
-        if func._overloadpacket is aten.convolution:
+        if forward:
             self.inputs.setdefault(key, tuple(args[0].shape[1:]))
-        return key if key in self.layers else "other"
+        if key not in self.layers:
+            return "other"
+        return f"{key} {'fwd' if forward else 'bwd+input' if args[-1][0] else 'bwd'}"
 
-    def _matmul_key(self, args, out) -> str:
+    def _matmul_key(self, func, args, out) -> str:
         for t in (args[-1], out, args[-2]):
             shape = tuple(t.shape[-2:])
             for s in (shape, shape[::-1]):
                 if s in self.linear_shapes:
-                    return self.linear_shapes[s]
+                    return f"{self.linear_shapes[s]} {'fwd' if func._overloadpacket is aten.addmm else 'bwd+input'}"
         return "other"
 
     def __torch_dispatch__(self, func, types, args=(), kwargs=None):
@@ -86,7 +93,7 @@ class LayerRecorder(TorchDispatchMode):
         packet = func._overloadpacket
         if packet in flop_registry and (packet in CONV_OPS or packet in MATMUL_OPS):
             flops = flop_registry[packet](*args, **kwargs, out_val=out)
-            key = self._conv_key(func, args) if packet in CONV_OPS else self._matmul_key(args, out)
+            key = self._conv_key(func, args) if packet in CONV_OPS else self._matmul_key(func, args, out)
             self.flops[key] += flops
         elif packet in flop_registry:
             self.flops["other"] += flop_registry[packet](*args, **kwargs, out_val=out)
@@ -105,10 +112,11 @@ def _time_step(step, seconds: float) -> float:
 
 
 def best_rate(
-    module: nn.Module, input_shape: tuple[int, ...], seconds: float = 0.3, max_batch: int | None = None
+    module: nn.Module, input_shape: tuple[int, ...], kind: str, seconds: float = 0.3, max_batch: int | None = None
 ) -> dict:
-    """The best forward + backward FLOP rate of ``module`` (a copy of it) over the batch
-    sizes (up to ``max_batch``) and, for convolutions, memory formats of the module docstring."""
+    """The best FLOP rate of pass ``kind`` (``fwd``, ``bwd``, ``bwd+input``) of ``module``
+    (a fresh copy) over the batch sizes (up to ``max_batch``) and, for convolutions, the
+    memory formats of the module docstring."""
     conv = isinstance(module, nn.Conv2d)
     layer = type(module)(**_layer_args(module))
     formats = (torch.contiguous_format, torch.channels_last) if conv else (torch.contiguous_format,)
@@ -116,21 +124,26 @@ def best_rate(
     best = {"gflop_s": 0.0}
     for batch in batches or [max_batch]:
         for fmt in formats:
+            net = layer.to(memory_format=fmt) if conv else layer
             x = torch.randn(batch, *input_shape)
-            net = layer
-            if conv:
-                x, net = x.contiguous(memory_format=fmt), layer.to(memory_format=fmt)
-            x.requires_grad_(True)
+            x = x.contiguous(memory_format=fmt) if conv else x
+            x.requires_grad_(kind == "bwd+input")
+            wrt = [*net.parameters(), *([x] if kind == "bwd+input" else [])]
+            if kind == "fwd":
 
-            def step(x=x, net=net):
-                net.zero_grad(set_to_none=True)
-                x.grad = None
-                net(x).sum().backward()
+                def step(x=x, net=net):
+                    net(x)
+
+            else:
+                out = net(x)
+                grad = torch.ones_like(out)
+
+                def step(out=out, grad=grad, wrt=wrt):
+                    torch.autograd.grad(out, wrt, grad, retain_graph=True)
 
             with FlopCounterMode(display=False) as counter:
                 step()
-            seconds_per = _time_step(step, seconds)
-            rate = counter.get_total_flops() / seconds_per / 1e9
+            rate = counter.get_total_flops() / _time_step(step, seconds) / 1e9
             if rate > best["gflop_s"]:
                 best = {"gflop_s": rate, "batch": batch, "channels_last": fmt is torch.channels_last}
     return best
@@ -155,10 +168,10 @@ class LayerRates:
         self.seconds, self.max_batch = seconds, max_batch
         self.rates: dict[str, dict] = {}
 
-    def get(self, key: str, module: nn.Module, input_shape: tuple[int, ...]) -> dict:
-        if key not in self.rates:
-            self.rates[key] = best_rate(module, input_shape, self.seconds, self.max_batch)
-        return self.rates[key]
+    def get(self, key: str, module: nn.Module, input_shape: tuple[int, ...], kind: str) -> dict:
+        if (key, kind) not in self.rates:
+            self.rates[key, kind] = best_rate(module, input_shape, kind, self.seconds, self.max_batch)
+        return self.rates[key, kind]
 
 
 def kernel_floor(recorder: LayerRecorder, matmul_gflop_s: float, rates: LayerRates | None = None) -> dict:
@@ -170,8 +183,9 @@ def kernel_floor(recorder: LayerRecorder, matmul_gflop_s: float, rates: LayerRat
         if key == "other":
             rate = {"gflop_s": matmul_gflop_s, "batch": None, "channels_last": None, "priced_as": "matmul"}
         else:
-            module = recorder.layers[key]
-            shape = recorder.inputs.get(key) if isinstance(module, nn.Conv2d) else (module.in_features,)
-            rate = rates.get(key, module, shape)
+            layer, kind = key.rsplit(" ", 1)
+            module = recorder.layers[layer]
+            shape = recorder.inputs.get(layer) if isinstance(module, nn.Conv2d) else (module.in_features,)
+            rate = rates.get(layer, module, shape, kind)
         layers[key] = {"gflop": flops / 1e9, **rate, "floor_s": flops / (rate["gflop_s"] * 1e9)}
     return {"floor_s": sum(v["floor_s"] for v in layers.values()), "layers": layers}

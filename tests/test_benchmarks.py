@@ -66,7 +66,8 @@ def test_bench_train_writes_its_json(tmp_path):
     row = data["repeats"][0]
     assert row["layer_flops_match_counter"] is True
     layers = data["kernel_layers"]
-    assert {"conv 32x3x5x5", "conv 64x32x3x3", "linear 256x9216"} <= set(layers)
+    assert {"conv 32x3x5x5 fwd", "conv 32x3x5x5 bwd", "conv 64x32x3x3 bwd+input", "linear 256x9216 fwd"} <= set(layers)
+    assert "conv 32x3x5x5 bwd+input" not in layers  # the frame needs no gradient
     assert abs(sum(v["gflop"] for v in layers.values()) - row["gflop"]) < 1e-6 * row["gflop"]
     assert all(v["gflop_s"] > 0 and v["floor_s"] >= 0 for v in layers.values())
     assert abs(data["kernel_floor_s"] - sum(v["floor_s"] for v in layers.values())) < 1e-9
