@@ -38,7 +38,13 @@ def main(argv: list[str] | None = None) -> int:
         metavar=("KEY", "VALUE"),
         help="papermill parameter; VALUE is parsed as JSON when it can be",
     )
-    parser.add_argument("--timeout", type=int, default=3600, help="per-cell timeout in seconds")
+    parser.add_argument(
+        "--timeout",
+        type=int,
+        default=None,
+        help="per-cell timeout in seconds (default: 3600 at the cpu budget, 172800 at the paper budget, "
+        "whose training cells run for hours)",
+    )
     parser.add_argument(
         "--budget", default="cpu", help=f"budget profile, one of {list(BUDGETS)} (default cpu; see visgail.budgets)"
     )
@@ -73,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
         kernel_name="python3",
         cwd=str(paths.NOTEBOOKS),
         progress_bar=False,
-        execution_timeout=args.timeout,
+        execution_timeout=args.timeout or (3600 if params.get("budget", "cpu") == "cpu" else 172800),
         start_timeout=60,
     )
     print(f"{args.name}: {time.perf_counter() - start:.1f} s wall", flush=True)
