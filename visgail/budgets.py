@@ -4,13 +4,14 @@
 2-core machine, each cut from the paper's with its reason stated in the notebook.
 ``"paper"`` replaces those sizes by the paper's and InfoGAIL's (``../shared/ANCHORS.md``;
 they are also the defaults of ``GAILConfig``, ``WGANConfig``, ``TRPOConfig`` and
-``BCConfig``): a critic batch of 500, 10 critic steps an iteration after a warm-up of 120,
-100, ..., 20 steps over 6 iterations, 1000 BC iterations on batches of 1600 at Adam 1e-4,
-150 GAIL iterations for Section 4.2, and InfoGAIL's rollouts of 10 paths run to the
-300-step cap. Notebooks 06-08 go beyond the paper: their ``"paper"`` profile runs the
-GAIL parts of their studies at the same InfoGAIL sizes, and otherwise the sizes their
-issues asked for where the CPU profile cuts them (07: 1,000,000 policy steps a run;
-08: 5 seeds for every ablation, continuous moves too).
+``BCConfig``, except the rollout length: ``GAILConfig.n_steps`` is 32): a critic batch of
+500, 10 critic steps an iteration after a warm-up of 120, 100, ..., 20 steps over 6
+iterations, 1000 BC iterations on batches of 1600 at Adam 1e-4, 150 GAIL iterations for
+Section 4.2, and InfoGAIL's rollouts of 10 paths run to the 300-step cap. Notebooks 06-08
+go beyond the paper: their ``"paper"`` profile runs the GAIL parts of their studies at
+the same InfoGAIL sizes, and otherwise the sizes their issues asked for where the CPU
+profile cuts them (07: 1,000,000 policy steps a run; 08: 5 seeds for every ablation,
+continuous moves too).
 
 A ``"paper"`` run writes to ``figures/paper/``, ``results/paper/`` and ``runs/paper/``
 (``visgail.paths.output_dirs``), so the committed CPU results stay as they are.
