@@ -75,8 +75,8 @@ from visgail import paths
 from visgail.budgets import budget_parameters
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
-from visgail.learn.bc import BCConfig, BCResult, train_bc
-from visgail.learn.checkpoint import config_to_dict, load_checkpoint, save_checkpoint
+from visgail.learn.bc import BCConfig, load_bc_checkpoint, save_bc_checkpoint, train_bc
+from visgail.learn.checkpoint import config_to_dict
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, random_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.nets import ImageEncoder, Policy
@@ -193,19 +193,15 @@ pd.DataFrame(peak).T
 torch.manual_seed(seed)
 bc_policy = Policy(ImageEncoder(), discrete=False)
 bc_config = BCConfig(epochs=bc_epochs, batch_size=bc_batch_size, lr=bc_lr)
-saved = load_checkpoint(bc_path, expect_kind="bc") if resume and bc_path.is_file() else None
-if saved is not None and saved.config == config_to_dict(bc_config) and "seconds" in saved.state:
-    bc_policy.load_state_dict(saved.state["policy"])
-    history, best_epoch = saved.state["history"], saved.state["best_epoch"]
-    bc_result = BCResult(history=history, best_epoch=best_epoch, best_val_loss=history[best_epoch]["val_loss"])
-    bc_seconds = saved.state["seconds"]
+restored = load_bc_checkpoint(bc_path, bc_policy, demos, bc_config, seed=seed) if resume else None
+if restored is not None:
+    bc_result, bc_seconds = restored
     print(f"BC read back from {bc_path}")
 else:
     t0 = time.perf_counter()
     bc_result = train_bc(bc_policy, demos, bc_config, seed=seed, progress=budget == "paper")
     bc_seconds = time.perf_counter() - t0
-    state = {"policy": bc_policy.state_dict(), "history": bc_result.history, "best_epoch": bc_result.best_epoch}
-    save_checkpoint(bc_path, kind="bc", state=state | {"seconds": bc_seconds}, config=bc_config)
+    save_bc_checkpoint(bc_path, bc_policy, bc_result, bc_config, seconds=bc_seconds)
 best = bc_result.history[bc_result.best_epoch]
 print(
     f"BC: {bc_epochs} epochs in {bc_seconds:.0f} s; best epoch {bc_result.best_epoch}, "

@@ -6,7 +6,16 @@ import pytest
 import torch
 
 from visgail.env.datasets import generate_dataset
-from visgail.learn.bc import BCConfig, split_trajectories, train_bc, trajectory_rows, validate
+from visgail.learn.bc import (
+    BCConfig,
+    load_bc_checkpoint,
+    save_bc_checkpoint,
+    split_trajectories,
+    train_bc,
+    trajectory_rows,
+    validate,
+)
+from visgail.learn.checkpoint import CheckpointError
 from visgail.learn.evaluate import evaluate, random_policy, torch_policy
 from visgail.learn.keypoints import CellKeypointEncoder
 from visgail.learn.nets import ImageEncoder, ManyHotEncoder, Policy
@@ -80,6 +89,32 @@ def test_keeps_the_best_validation_weights(small):
     assert 0.0 <= now["val_acc"] <= 1.0
     again = train_bc(_discrete_policy(small), small, cfg, seed=0, progress=False)
     assert again.history == res.history  # deterministic given the seeds
+
+
+def test_a_checkpoint_reads_back_what_training_gave(small, tmp_path):
+    """Notebook 04's ``resume``: the weights, history, best epoch, split and seconds come
+    back; another config, no file, or a foreign file do not pass for it."""
+    cfg = BCConfig(epochs=3, batch_size=32, lr=1e-3)
+    policy = _discrete_policy(small)
+    result = train_bc(policy, small, cfg, seed=4, progress=False)
+    path = tmp_path / "bc.pt"
+    save_bc_checkpoint(path, policy, result, cfg, seconds=1.5)
+    fresh = _discrete_policy(small, seed=1)
+    back, seconds = load_bc_checkpoint(path, fresh, small, cfg, seed=4)
+    assert seconds == 1.5 and back.best_epoch == result.best_epoch and back.history == result.history
+    assert back.best_val_loss == result.best_val_loss
+    assert np.array_equal(back.train_trajectories, result.train_trajectories)
+    assert np.array_equal(back.val_trajectories, result.val_trajectories)
+    for k, v in policy.state_dict().items():
+        assert torch.equal(fresh.state_dict()[k], v), k
+    other = _discrete_policy(small, seed=1)
+    before = {k: v.clone() for k, v in other.state_dict().items()}
+    assert load_bc_checkpoint(path, other, small, BCConfig(epochs=4, batch_size=32, lr=1e-3), seed=4) is None
+    assert load_bc_checkpoint(tmp_path / "missing.pt", other, small, cfg, seed=4) is None
+    assert all(torch.equal(other.state_dict()[k], v) for k, v in before.items())
+    (tmp_path / "foreign.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(CheckpointError, match="foreign.pt"):
+        load_bc_checkpoint(tmp_path / "foreign.pt", other, small, cfg, seed=4)
 
 
 def test_bad_arguments_are_named(small):

@@ -20,12 +20,14 @@ Loss (``BCConfig.loss``):
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
 from tqdm.auto import tqdm
 
 from visgail.env.datasets import ExpertDataset
+from visgail.learn.checkpoint import config_to_dict, load_checkpoint, save_checkpoint
 
 BC_LOSSES: tuple[str, ...] = ("nll", "mse")
 
@@ -145,7 +147,7 @@ def train_bc(
     """
     _check(policy, dataset, config)
     rng = np.random.default_rng(seed)
-    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, rng)
+    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, rng)  # first draw of rng
     train_rows, val_rows = trajectory_rows(dataset, train_traj), trajectory_rows(dataset, val_traj)
     device = next(policy.parameters()).device
     optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr)
@@ -175,3 +177,30 @@ def train_bc(
     if best_state is not None:
         policy.load_state_dict(best_state)
     return BCResult(history, best_epoch, best_loss, train_traj, val_traj)
+
+
+def save_bc_checkpoint(path, policy: torch.nn.Module, result: BCResult, config: BCConfig, *, seconds: float) -> None:
+    """Write a ``kind="bc"`` checkpoint: the policy's (best) weights, ``history``,
+    ``best_epoch`` and the wall ``seconds`` the training took, with ``config``."""
+    state = {"policy": policy.state_dict(), "history": result.history, "best_epoch": result.best_epoch}
+    save_checkpoint(path, kind="bc", state=state | {"seconds": float(seconds)}, config=config)
+
+
+def load_bc_checkpoint(
+    path, policy: torch.nn.Module, dataset: ExpertDataset, config: BCConfig, *, seed: int
+) -> tuple[BCResult, float] | None:
+    """Read back what ``train_bc(policy, dataset, config, seed=seed)`` would train, from a
+    ``save_bc_checkpoint`` file: loads the weights into ``policy`` and returns
+    ``(BCResult, seconds)``. The trajectory split is drawn again from ``seed``, as
+    ``train_bc`` draws it. Returns ``None`` (``policy`` untouched) when there is no file,
+    or when it was written with another config or without ``seconds``; a corrupt or
+    foreign file raises ``CheckpointError``."""
+    if not Path(path).is_file():
+        return None
+    saved = load_checkpoint(path, expect_kind="bc")
+    if saved.config != config_to_dict(config) or "seconds" not in saved.state:
+        return None
+    policy.load_state_dict(saved.state["policy"])
+    history, best = saved.state["history"], int(saved.state["best_epoch"])
+    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, np.random.default_rng(seed))
+    return BCResult(history, best, history[best]["val_loss"], train_traj, val_traj), float(saved.state["seconds"])
