@@ -72,7 +72,7 @@ import pandas as pd
 import torch
 
 from visgail import paths
-from visgail.budgets import budget_parameters
+from visgail.budgets import INFOGAIL_ROLLOUT, budget_parameters
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.bc import BCConfig, load_bc_checkpoint, save_bc_checkpoint, train_bc
@@ -359,8 +359,8 @@ differs = {
     "bc_epochs": (bc_epochs, 1000, "paper, Fig. 7: 1000 iterations of BC"),
     "bc_batch_size": (bc_batch_size, 1600, "InfoGAIL behavior_clone.py"),
     "bc_lr": (bc_lr, 1e-4, "InfoGAIL behavior_clone.py"),
-    "num_envs": (num_envs, GAILConfig().num_envs, "GAILConfig default (InfoGAIL: 10 paths)"),
-    "n_steps": (n_steps, GAILConfig().n_steps, "GAILConfig default"),
+    "num_envs": (num_envs, INFOGAIL_ROLLOUT["num_envs"], "InfoGAIL models.py: 10 paths an iteration"),
+    "n_steps": (n_steps, INFOGAIL_ROLLOUT["n_steps"], "InfoGAIL models.py: each path run to the 300-step cap"),
     "critic_batch": (critic_batch, WGANConfig().batch_size, "InfoGAIL models.py"),
     "critic_iters": (critic_iters, WGANConfig().critic_iters, "InfoGAIL models.py"),
     "warmup_iters": (warmup_iters, WGANConfig().warmup_iters, "InfoGAIL models.py"),

@@ -8,12 +8,14 @@ from __future__ import annotations
 import importlib.util
 import json
 import shutil
+import sys
 
 from visgail import paths
 
 spec = importlib.util.spec_from_file_location("make_report", paths.ROOT / "tools" / "make_report.py")
 make_report = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(make_report)
+report_core = sys.modules["report_core"]  # imported by make_report from tools/
 
 PAPER = {"expert": (5.39, 1.87), "random": (155.18, 90.90), "bc": (64.70, 117.68), "infogail": (172.00, 146.42)}
 
@@ -128,6 +130,16 @@ def test_paper_budget_verdicts_stand_beside_the_cpu_ones(tmp_path):
     assert summary.count("at the paper's budget") == 2  # Figs. 6 and 7
     paper_report = make_report.build_report(paper_dir, tmp_path / "figures", tmp_path / "paper" / "r.md")
     assert "at the paper's budget" not in paper_report  # the paper report itself has one set of rows
+
+
+def test_headings_name_the_results_file_reported():
+    """A paper-budget report names results/paper/<notebook>.json, the CPU one results/."""
+    assert (
+        report_core.results_name(paths.RESULTS, "04_generalization_quiver") == "results/04_generalization_quiver.json"
+    )
+    paper = report_core.results_name(paths.RESULTS / "paper", "04_generalization_quiver")
+    assert paper == "results/paper/04_generalization_quiver.json"
+    assert report_core.results_name(None, "05_step_count_comparison") == "results/05_step_count_comparison.json"
 
 
 def test_quick_results_are_flagged_and_unknown_layouts_not_recognised(tmp_path):

@@ -8,6 +8,8 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
+from visgail import paths
+
 MEAN_REL_TOL = 0.25
 """A mean within 25% of the paper's counts as reproduced."""
 PEAKED_FRAC = 0.9
@@ -94,10 +96,26 @@ def load(results: Path, name: str) -> dict | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def results_name(results: Path | None, notebook: str) -> str:
+    """The results file as the report names it: relative to the repository when it lies
+    in it (``results/paper/...`` for a paper-budget report), else ``results/<notebook>.json``."""
+    if results is not None:
+        try:
+            return (Path(results).resolve().relative_to(paths.ROOT) / f"{notebook}.json").as_posix()
+        except ValueError:
+            pass
+    return f"results/{notebook}.json"
+
+
 def heading(rep: Report, title: str, notebook: str, res: dict | None) -> bool:
     """The section heading; returns whether the section has results to report."""
     rep.section = title.split(" · ")[0]
-    rep.add("", f"## {title}", "", f"Notebook `notebooks/{notebook}.ipynb`, results `results/{notebook}.json`.")
+    rep.add(
+        "",
+        f"## {title}",
+        "",
+        f"Notebook `notebooks/{notebook}.ipynb`, results `{results_name(rep.results, notebook)}`.",
+    )
     if res is None:
         rep.add("", f"**{NOT_RUN}**: run `python tools/run_notebook.py {notebook}`.")
         rep.summary.append((rep.section, title.split(" · ")[1], NOT_RUN))

@@ -166,10 +166,11 @@ def section_04(rep: Report, res: dict) -> None:
             f"{pm(r['mean'], r['std'])} ({r['success_rate']:.0%}) |"
         )
     changed = res["settings"]["differs_from_reference"]
+    budget = res["parameters"].get("budget", "cpu")
     rep.add(
         "",
-        "Settings changed from the paper / InfoGAIL for the CPU budget: "
-        + ", ".join(f"{k} {v['ours']} (was {v['reference']})" for k, v in sorted(changed.items()))
+        f"Settings changed from the paper / InfoGAIL at the {budget} budget: "
+        + (", ".join(f"{k} {v['ours']} (was {v['reference']})" for k, v in sorted(changed.items())) or "none")
         + ".",
     )
 
