@@ -21,12 +21,21 @@ JOBS = [{"seed": s, "n": 100} for s in (3, 1, 2, 0)]
 def local_ray():
     import ray
 
-    ray.init(
-        num_cpus=2,
-        include_dashboard=False,
-        log_to_driver=False,
-        runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}},
-    )
+    for attempt in range(3):
+        try:
+            ray.init(
+                num_cpus=2,
+                include_dashboard=False,
+                log_to_driver=False,
+                runtime_env={"env_vars": {"PYTHONPATH": os.pathsep.join([str(HERE), str(HERE.parent)])}},
+            )
+            break
+        except Exception:
+            # Ray waits a fixed 30 s for its raylet to register; on a machine whose cores are
+            # busy (a CI run beside a training run) that can run out. Start it again.
+            ray.shutdown()
+            if attempt == 2:
+                raise
     yield ray
     ray.shutdown()
 
