@@ -240,11 +240,10 @@ gail_config = GAILConfig(
 )
 if not resume:
     shutil.rmtree(gail_dir, ignore_errors=True)
-t0 = time.perf_counter()
 gail_models, gail_rows = train_gail(
     gail_config, demos, gail_dir, seed=seed, init_policy=bc_policy.state_dict(), progress=budget == "paper"
 )
-gail_seconds = time.perf_counter() - t0
+gail_seconds = sum(row["time_s"] for row in gail_rows)  # every iteration's, across resumed runs
 gail_policy = gail_models.policy
 print(
     f"InfoGAIL: {gail_iterations} iterations in {gail_seconds:.0f} s "

@@ -186,7 +186,7 @@ def _generalisation_rows(rep: Report, res: dict, where: str) -> None:
         learned = "learned the expert's cells" if vis >= LEARNED_COS else "did not fully learn the expert's cells"
         bc_vis = agree["bc"]["visited"]["mean_cos"]
         if key == "infogail" and vis < bc_vis:
-            learned += f" (it started from BC's {bc_vis:+.2f} there and lost some of it)"
+            learned += f" (it started from BC's {bc_vis:+.2f} there and ended at {vis:+.2f})"
         verdict = "reproduced: no generalisation" if unv < GENERALISES_COS else "differs: it generalises"
         rep.row(
             f"{fig}: {what} acts about randomly off the expert's cells{where}",
