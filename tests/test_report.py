@@ -142,6 +142,17 @@ def test_headings_name_the_results_file_reported():
     assert report_core.results_name(None, "05_step_count_comparison") == "results/05_step_count_comparison.json"
 
 
+def test_a_paper_budget_report_says_how_to_run_what_is_missing(tmp_path):
+    paper_dir = tmp_path / "results" / "paper"
+    paper_dir.mkdir(parents=True)
+    (paper_dir / "04_generalization_quiver.json").write_text(json.dumps(results_04()))
+    text = make_report.build_report(paper_dir, tmp_path / "figures", tmp_path / "paper" / "r.md")
+    assert "run `python tools/run_notebook.py 02_manyhot_baseline --budget paper`" in text
+    assert "tools/run_notebook.py 04_generalization_quiver" not in text
+    cpu = make_report.build_report(tmp_path / "results", tmp_path / "figures", tmp_path / "paper" / "r.md")
+    assert "run `python tools/run_notebook.py 02_manyhot_baseline`." in cpu
+
+
 def test_quick_results_are_flagged_and_unknown_layouts_not_recognised(tmp_path):
     quick = results_05()
     quick["parameters"]["quick"] = True

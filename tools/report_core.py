@@ -9,6 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from visgail import paths
+from visgail.budgets import budget_subdir
 
 MEAN_REL_TOL = 0.25
 """A mean within 25% of the paper's counts as reproduced."""
@@ -81,6 +82,8 @@ WHY_RANDOM = (
     "positions) nor where its goals lie"
 )
 WHY_TRAINED = "our training budgets are cut for the CPU (section 4.2 settings) and the agents sample their actions"
+WHY_TRAINED_PAPER = "the agents sample their actions (trained at the paper's budget)"
+"""WHY_TRAINED for a run at ``budget = "paper"``, whose training sizes are the paper's."""
 WHY_ACC = (
     "the paper does not say how it scores a WGAN critic's accuracy (ours: above or below the midpoint of "
     "the two mean scores), and our critic sees smaller batches (notebook 02 settings)"
@@ -117,7 +120,8 @@ def heading(rep: Report, title: str, notebook: str, res: dict | None) -> bool:
         f"Notebook `notebooks/{notebook}.ipynb`, results `{results_name(rep.results, notebook)}`.",
     )
     if res is None:
-        rep.add("", f"**{NOT_RUN}**: run `python tools/run_notebook.py {notebook}`.")
+        flag = " --budget paper" if rep.results is not None and Path(rep.results).name == budget_subdir("paper") else ""
+        rep.add("", f"**{NOT_RUN}**: run `python tools/run_notebook.py {notebook}{flag}`.")
         rep.summary.append((rep.section, title.split(" · ")[1], NOT_RUN))
         return False
     if res.get("parameters", {}).get("quick"):

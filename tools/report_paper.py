@@ -18,6 +18,7 @@ from report_core import (
     WHY_INFOGAIL,
     WHY_RANDOM,
     WHY_TRAINED,
+    WHY_TRAINED_PAPER,
     Report,
     guarded,
     load,
@@ -211,14 +212,15 @@ def section_05(rep: Report, res: dict) -> None:
         "agents, like ours, were trained with Goal0 at (5, 5).",
     )
     rep.table()
+    trained = WHY_TRAINED_PAPER if res["parameters"].get("budget") == "paper" else WHY_TRAINED
     for name in AGENTS:
         ours, fx, pp = res[name], fixed[name], paper[name]
         closer = "fixed-goal" if abs(fx["mean"] - pp["mean"]) < abs(ours["mean"] - pp["mean"]) else "random"
         why = {
             "expert": WHY_EXPERT,
             "random": WHY_RANDOM,
-            "bc": WHY_TRAINED,
-            "infogail": f"{WHY_TRAINED}; {WHY_INFOGAIL}",
+            "bc": trained,
+            "infogail": f"{trained}; {WHY_INFOGAIL}",
         }[name]
         why_random = why
         if name in ("expert", "random") and fx["mean"] < ours["mean"]:
