@@ -99,11 +99,11 @@ class AIRLDiscriminator(nn.Module):
         self.h = _mlp(encoder.out_dim)
 
     def terms(self, obs: torch.Tensor, next_obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """``(g(s), h(s), h(s'))``, each ``(B,)``."""
+        """``(g(s), h(s), h(s'))``, each ``(B,)`` float32."""
         b = len(obs)
         z = self.encoder(torch.cat([obs, next_obs]))
         zs, zn = z[:b], z[b:]
-        return self.g(zs).squeeze(-1), self.h(zs).squeeze(-1), self.h(zn).squeeze(-1)
+        return self.g(zs).squeeze(-1).float(), self.h(zs).squeeze(-1).float(), self.h(zn).squeeze(-1).float()
 
     def f(self, obs: torch.Tensor, next_obs: torch.Tensor, terminal: torch.Tensor) -> torch.Tensor:
         """``(B,)`` ``f(s, s')``."""

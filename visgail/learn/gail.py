@@ -72,6 +72,7 @@ from visgail.learn.checkpoint import (
 from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, build_policy, check_expert, make_env
 from visgail.learn.nets import Policy, prepare_observations
 from visgail.learn.onpolicy import episode_metrics, update_from_batch
+from visgail.learn.precision import autocast
 from visgail.learn.rollout import RolloutBatch, RolloutState, collect_rollout, start_rollout
 from visgail.learn.trpo import check_finite
 
@@ -106,8 +107,23 @@ def gail_step(
 ) -> tuple[dict[str, float], RolloutState]:
     """One GAIL iteration (module docstring) from ``state``, updating ``models`` in place;
     returns its metrics and the rollout state to go on from (``config.rollout="episodes"``
-    carries it to the next iteration). Raises ``FloatingPointError`` naming the iteration
-    and quantity on NaN/Inf."""
+    carries it to the next iteration). Runs under ``config.precision``'s autocast
+    (``visgail.learn.precision``). Raises ``FloatingPointError`` naming the iteration and
+    quantity on NaN/Inf."""
+    with autocast(config.precision):
+        return _gail_step(models, venv, state, expert, config, iteration=iteration, seed=seed)
+
+
+def _gail_step(
+    models: GAILModels,
+    venv,
+    state: RolloutState,
+    expert: ExpertDataset,
+    config: GAILConfig,
+    *,
+    iteration: int,
+    seed: int,
+) -> tuple[dict[str, float], RolloutState]:
     t0 = time.perf_counter()
     gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
     rng = np.random.default_rng(iteration_seed(seed, iteration, 1))

@@ -29,6 +29,7 @@ from visgail.learn.airl import AIRLConfig, AIRLDiscriminator
 from visgail.learn.nets import ENCODERS, Discriminator, Policy, ValueNet, make_encoder
 from visgail.learn.onpolicy import OptimizerConfig, policy_optimizer_for, value_optimizer_for
 from visgail.learn.ppo import PPOConfig
+from visgail.learn.precision import PRECISIONS
 from visgail.learn.regularizers import spectral_norm
 from visgail.learn.trpo import TRPOConfig
 
@@ -117,6 +118,10 @@ class GAILConfig:
     reward_norm: str = "none"
     """``"none"``, or ``"std"``: divide each iteration's rewards by their standard deviation
     (a scale only: the sign, and with it the survival or step-penalty bias, stays)."""
+    precision: str = "fp32"
+    """``"fp32"`` (the paper's) or ``"bf16"``: autocast of every network's forward and
+    backward, weights, optimiser state and TRPO's trust-region arithmetic in float32
+    (``visgail.learn.precision``; beyond the paper, for CPUs with bfloat16 units)."""
     checkpoint_every: int = 10
     """Iterations between checkpoints."""
 
@@ -125,7 +130,7 @@ class GAILConfig:
             raise ValueError(
                 f"unknown policy_optimizer {self.policy_optimizer!r}: choose one of {list(POLICY_OPTIMIZERS)}"
             )
-        for name, allowed in (("encoder", ENCODERS), ("reward_norm", REWARD_NORMS)):
+        for name, allowed in (("encoder", ENCODERS), ("reward_norm", REWARD_NORMS), ("precision", PRECISIONS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"unknown {name} {getattr(self, name)!r}: choose one of {list(allowed)}")
         if self.encoder == "keypoints" and self.obs_type != "image":

@@ -167,7 +167,9 @@ def trunk(in_dim: int, out_dim: int) -> nn.Sequential:
 
 def action_distribution(out: torch.Tensor, discrete: bool, log_std: torch.Tensor) -> Distribution:
     """The policy head's output ``(B, act_dim)`` as a distribution: a categorical over its
-    logits (discrete), or a diagonal Gaussian with mean ``tanh(out)`` and std ``exp(log_std)``."""
+    logits (discrete), or a diagonal Gaussian with mean ``tanh(out)`` and std ``exp(log_std)``;
+    float32 even when ``out`` comes from bfloat16 autocast (``visgail.learn.precision``)."""
+    out = out.float()
     if discrete:
         return Categorical(logits=out)
     return Independent(Normal(torch.tanh(out), log_std.exp().expand_as(out)), 1)
@@ -247,8 +249,8 @@ class Discriminator(nn.Module):
         return torch.cat([self.encoder(obs), a], dim=1)
 
     def head(self, features: torch.Tensor) -> torch.Tensor:
-        """``(B,)`` scores of ``features`` rows."""
-        return self.net(features).squeeze(-1)
+        """``(B,)`` float32 scores of ``features`` rows."""
+        return self.net(features).squeeze(-1).float()
 
     def forward(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         return self.head(self.features(obs, actions))
@@ -263,4 +265,4 @@ class ValueNet(nn.Module):
         self.head = trunk(encoder.out_dim, 1)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.head(self.encoder(obs)).squeeze(-1)
+        return self.head(self.encoder(obs)).squeeze(-1).float()

@@ -34,6 +34,7 @@ from visgail.learn.natural_gradient import (
     set_flat_params,
     trainable,
 )
+from visgail.learn.precision import full_precision
 
 ADVANTAGE_NORMS = ("std", "mean_std", "none")
 
@@ -226,6 +227,10 @@ def trpo_step(
             parameters at the start of this step.
         generator: draws the Fisher subsample.
 
+    Under bfloat16 autocast (``visgail.learn.precision``) only the policy gradient's
+    forward and backward run in bfloat16; the Fisher products, CG, line search and KL run
+    in float32.
+
     Returns ``surrogate_before``/``after``, ``kl`` and ``entropy`` (after the step),
     ``accepted``, ``step_fraction``, ``grad_norm``, ``expected_improve``. Raises
     ``FloatingPointError`` naming the first non-finite quantity.
@@ -249,52 +254,53 @@ def trpo_step(
     stats = {"surrogate_before": float(surr.detach()), "grad_norm": float(g.norm()), "expected_improve": 0.0}
     # (surrogate, distribution) at the parameters the policy holds at the end
     final = (stats["surrogate_before"], old)
-    if float(g.norm()) > 0:
-        fvp = make_fvp(policy, obs, config.cg_damping, config.fvp_subsample, generator)
-        step_dir = conjugate_gradient(fvp, g, config.cg_iters, config.cg_residual_tol)
-        shs = step_dir.dot(fvp(step_dir))
-        check_finite("s'Fs", shs)
-        if not shs > 0:
-            raise FloatingPointError(f"s'Fs must be positive for a step to the KL boundary, got {float(shs)}")
-        full_step = torch.sqrt(2 * config.max_kl / shs) * step_dir
-        expected = float(g.dot(full_step))
-        stats["expected_improve"] = expected
-        last: list = []
+    with full_precision():  # the trust region's arithmetic in float32 under any autocast
+        if float(g.norm()) > 0:
+            fvp = make_fvp(policy, obs, config.cg_damping, config.fvp_subsample, generator)
+            step_dir = conjugate_gradient(fvp, g, config.cg_iters, config.cg_residual_tol)
+            shs = step_dir.dot(fvp(step_dir))
+            check_finite("s'Fs", shs)
+            if not shs > 0:
+                raise FloatingPointError(f"s'Fs must be positive for a step to the KL boundary, got {float(shs)}")
+            full_step = torch.sqrt(2 * config.max_kl / shs) * step_dir
+            expected = float(g.dot(full_step))
+            stats["expected_improve"] = expected
+            last: list = []
 
-        @torch.no_grad()
-        def evaluate(theta: torch.Tensor) -> tuple[float, float]:
-            set_flat_params(params, theta)
-            dist = policy(obs)
-            s = float((torch.exp(dist.log_prob(actions) - logp0) * adv).mean())
-            last[:] = [s, dist]
-            return s, float(kl_divergence(old, dist).mean())
+            @torch.no_grad()
+            def evaluate(theta: torch.Tensor) -> tuple[float, float]:
+                set_flat_params(params, theta)
+                dist = policy(obs)
+                s = float((torch.exp(dist.log_prob(actions) - logp0) * adv).mean())
+                last[:] = [s, dist]
+                return s, float(kl_divergence(old, dist).mean())
 
-        result = line_search(
-            evaluate,
-            theta0,
-            full_step,
-            expected,
-            max_kl=config.max_kl,
-            kl_tolerance=config.kl_tolerance,
-            steps=config.line_search_steps,
-            shrink=config.line_search_shrink,
-            accept_ratio=config.line_search_accept,
-            f0=stats["surrogate_before"],
-        )
-        set_flat_params(params, result.params)
-        if result.accepted:  # the search returns right after evaluating the accepted try
-            final = (last[0], last[1])
-        stats |= {"accepted": float(result.accepted), "step_fraction": result.step_fraction}
-    else:
-        stats |= {"accepted": 0.0, "step_fraction": 0.0}
-    with torch.no_grad():
-        surrogate_after, dist = final
-        stats["surrogate_after"] = surrogate_after
-        stats["kl"] = float(kl_divergence(old, dist).mean())
-        stats["entropy"] = float(dist.entropy().mean())
-    for name, value in stats.items():
-        check_finite(name, value)
-    return stats
+            result = line_search(
+                evaluate,
+                theta0,
+                full_step,
+                expected,
+                max_kl=config.max_kl,
+                kl_tolerance=config.kl_tolerance,
+                steps=config.line_search_steps,
+                shrink=config.line_search_shrink,
+                accept_ratio=config.line_search_accept,
+                f0=stats["surrogate_before"],
+            )
+            set_flat_params(params, result.params)
+            if result.accepted:  # the search returns right after evaluating the accepted try
+                final = (last[0], last[1])
+            stats |= {"accepted": float(result.accepted), "step_fraction": result.step_fraction}
+        else:
+            stats |= {"accepted": 0.0, "step_fraction": 0.0}
+        with torch.no_grad():
+            surrogate_after, dist = final
+            stats["surrogate_after"] = surrogate_after
+            stats["kl"] = float(kl_divergence(old, dist).mean())
+            stats["entropy"] = float(dist.entropy().mean())
+        for name, value in stats.items():
+            check_finite(name, value)
+        return stats
 
 
 def value_step(
