@@ -49,6 +49,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import copy
+import dataclasses
 import json
 import os
 import platform
@@ -80,6 +81,10 @@ TARGET_RATIO = 2.0
 """Issue 3: an iteration within 2x of its compute floor."""
 TARGET_KERNEL_RATIO = 1.5
 """Issue 12: an iteration within 1.5x of its kernel floor (``kernel_floor.py``)."""
+TARGET_BF16_SPEEDUP = 2.5
+"""Issue 12: a ``precision="bf16"`` iteration at least 2.5x faster than the float32 one..."""
+TARGET_BF16_KERNEL_RATIO = 2.0
+"""... and within 2x of its own (bfloat16) kernel floor."""
 PHASES: dict[str, tuple[object, str]] = {
     "rollout": (gail_mod, "collect_rollout"),
     "critic": (gail_mod, "train_discriminator"),
@@ -289,6 +294,38 @@ def summary(rows: list[dict]) -> dict:
     }
 
 
+def bf16_summary(rows: list[dict], rows16: list[dict]) -> dict:
+    """The bfloat16 keys (issue 12) from the float32 and bfloat16 repeats of one run:
+    ``bf16_speedup`` is the float32 median over the bfloat16 median; the bfloat16 kernel
+    floor prices its bfloat16 passes at bfloat16 rates and its float32 ones at float32 rates."""
+    if not rows16:
+        return {}
+    it16 = statistics.median(r["iteration_s"] for r in rows16)
+    floor16 = statistics.median(r["kernel_floor_s"] for r in rows16)
+    med = sorted(rows16, key=lambda r: r["iteration_s"])[len(rows16) // 2]
+    speedup = statistics.median(r["iteration_s"] for r in rows) / it16
+    return {
+        "bf16_iteration_s": it16,
+        "bf16_speedup": speedup,
+        "bf16_speedups": [a["iteration_s"] / b["iteration_s"] for a, b in zip(rows, rows16)],
+        "bf16_kernel_floor_s": floor16,
+        "bf16_kernel_ratio": it16 / floor16,
+        "bf16_kernel_layers": med["kernel_layers"],
+        "bf16_repeats": rows16,
+        "bf16_target_met": speedup >= TARGET_BF16_SPEEDUP and it16 / floor16 <= TARGET_BF16_KERNEL_RATIO,
+    }
+
+
+def bf16_units() -> list[str]:
+    """This CPU's bfloat16 flags (``amx_bf16``, ``avx512_bf16``) from ``/proc/cpuinfo``; empty
+    where it has none, and its bfloat16 kernels are emulated."""
+    with contextlib.suppress(OSError):
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("flags"):
+                return sorted(f for f in line.split(":", 1)[1].split() if f in ("amx_bf16", "avx512_bf16"))
+    return []
+
+
 def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument(
@@ -308,6 +345,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--kernel-seconds", type=float, default=0.3, help="timing per layer configuration (kernel floor)")
     p.add_argument("--kernel-max-batch", type=int, default=None, help="largest batch tried for the kernel floor")
+    p.add_argument("--no-bf16", action="store_true", help='skip the precision="bf16" iterations')
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
     p.add_argument(
@@ -319,15 +357,22 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
-    """All measurements at one thread count, on fresh models built from ``args.seed``."""
+    """All measurements at one thread count, on fresh models built from ``args.seed``;
+    unless ``--no-bf16``, the same iterations again at ``precision="bf16"`` (fresh models
+    from the same seed), the two precisions alternating iteration by iteration so that a
+    change in the machine's load touches both alike."""
     torch.set_num_threads(threads)
     config = GAILConfig(num_envs=args.num_envs, n_steps=args.n_steps)
+    config16 = dataclasses.replace(config, precision="bf16")
     venv = make_env(config)
     models = build_models(config, venv.single_observation_space.shape, seed=args.seed)
-    warmup_rows, rows = [], []
+    models16 = None if args.no_bf16 else build_models(config16, venv.single_observation_space.shape, seed=args.seed)
+    warmup_rows, rows, rows16 = [], [], []
     rates = LayerRates(args.kernel_seconds, args.kernel_max_batch)
     try:
         warm_up(models, venv, expert, config, args.seed)
+        if models16 is not None:
+            warm_up(models16, venv, expert, config16, args.seed)
         first = [] if args.no_iteration_0 else [0]
         for i in first + (list(range(1, 6)) if args.full_warmup else []):
             warmup_rows.append(measure(models, venv, expert, config, i, args.seed, threads, rates))
@@ -335,20 +380,27 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
         for i in range(6, 6 + args.repeats):
             rows.append(measure(models, venv, expert, config, i, args.seed, threads, rates))
             print(f"[{threads} thread(s)] " + _line(rows[-1]), flush=True)
+            if models16 is not None:
+                rows16.append(measure(models16, venv, expert, config16, i, args.seed, threads, rates))
+                print(f"[{threads} thread(s), bf16] " + _line(rows16[-1]), flush=True)
         final_rate = matmul_rate()[0] / 1e9
     finally:
         venv.close()
-    return summary(rows) | {
-        "torch_threads": threads,
-        "target_met": statistics.median(r["ratio"] for r in rows) <= TARGET_RATIO,
-        "kernel_target_met": statistics.median(r["kernel_ratio"] for r in rows) <= TARGET_KERNEL_RATIO,
-        "iteration_0": next((r for r in warmup_rows if r["iteration"] == 0), None),
-        "warmup": [r for r in warmup_rows if r["iteration"] != 0],
-        "repeats": rows,
-        "matmul_gflop_s_after": final_rate,
-        "analytic": analytic(models, expert),
-        "frames_per_iteration": config.num_envs * config.n_steps,
-    }
+    return (
+        summary(rows)
+        | bf16_summary(rows, rows16)
+        | {
+            "torch_threads": threads,
+            "target_met": statistics.median(r["ratio"] for r in rows) <= TARGET_RATIO,
+            "kernel_target_met": statistics.median(r["kernel_ratio"] for r in rows) <= TARGET_KERNEL_RATIO,
+            "iteration_0": next((r for r in warmup_rows if r["iteration"] == 0), None),
+            "warmup": [r for r in warmup_rows if r["iteration"] != 0],
+            "repeats": rows,
+            "matmul_gflop_s_after": final_rate,
+            "analytic": analytic(models, expert),
+            "frames_per_iteration": config.num_envs * config.n_steps,
+        }
+    )
 
 
 def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
@@ -375,6 +427,8 @@ def main(argv: list[str] | None = None) -> int:
         | {
             "target_ratio": TARGET_RATIO,
             "target_kernel_ratio": TARGET_KERNEL_RATIO,
+            "target_bf16_speedup": TARGET_BF16_SPEEDUP,
+            "target_bf16_kernel_ratio": TARGET_BF16_KERNEL_RATIO,
             "expert_frames": int(len(expert.observations)),
             "by_threads": {k: v for k, v in by_threads.items() if k != str(args.threads[0])},
             "machine": {
@@ -384,6 +438,7 @@ def main(argv: list[str] | None = None) -> int:
                 "python": platform.python_version(),
                 "load_1min_end": os.getloadavg()[0],
                 "ld_preload": os.environ.get("LD_PRELOAD"),
+                "bf16_units": bf16_units(),
             },
             "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",
         }
@@ -400,6 +455,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['kernel_floor_s']:.2f} s, ratio {r['kernel_ratio']:.2f}: target {TARGET_KERNEL_RATIO:g}x "
             f"{'met' if r['kernel_target_met'] else 'NOT met'}"
         )
+        if "bf16_iteration_s" in r:
+            print(
+                f"{k} thread(s), bf16: {r['bf16_iteration_s']:.2f} s, speed-up {r['bf16_speedup']:.2f}x (target "
+                f"{TARGET_BF16_SPEEDUP:g}x); bf16 kernel floor {r['bf16_kernel_floor_s']:.2f} s, ratio "
+                f"{r['bf16_kernel_ratio']:.2f} (target {TARGET_BF16_KERNEL_RATIO:g}x): "
+                f"{'met' if r['bf16_target_met'] else 'NOT met'}; bfloat16 units: {bf16_units() or 'none'}"
+            )
     print(f"wrote {args.out}")
     return 1 if args.check and not result["target_met"] else 0
 

@@ -18,7 +18,9 @@ floor prices each layer's FLOPs at the best rate that layer itself reaches here 
    for convolutions, in both memory formats (contiguous and channels-last). It keeps the
    highest rate.
 3. ``kernel_floor_s = sum(FLOPs of (layer, pass) / its best rate)``. ``"other"`` is priced
-   at the matmul rate.
+   at the matmul rate. A pass that ran on bfloat16 inputs (``precision="bf16"``'s
+   autocast) is its own entry, ``fwd-bf16`` and so on, timed under bfloat16 autocast; the
+   float32 passes of such an iteration (TRPO's Fisher products) keep float32 rates.
 
 The floor assumes that each layer runs at its best batch size and format. No single
 training loop can do that for every layer at once, so the floor is a bound. It is also
@@ -42,6 +44,9 @@ CONV_OPS = {aten.convolution, aten.convolution_backward}
 MATMUL_OPS = {aten.mm, aten.addmm, aten.bmm, aten.baddbmm}
 BATCHES_CONV = (64, 256, 1024)
 BATCHES_LINEAR = (64, 256, 1024, 4096)
+BF16 = "-bf16"
+"""Suffix of a pass that ran in bfloat16 (``fwd-bf16``, ...): its rate is timed under
+bfloat16 autocast."""
 
 
 def layer_key(module: nn.Module) -> str | None:
@@ -94,6 +99,8 @@ class LayerRecorder(TorchDispatchMode):
         if packet in flop_registry and (packet in CONV_OPS or packet in MATMUL_OPS):
             flops = flop_registry[packet](*args, **kwargs, out_val=out)
             key = self._conv_key(func, args) if packet in CONV_OPS else self._matmul_key(func, args, out)
+            if key != "other" and any(isinstance(a, torch.Tensor) and a.dtype == torch.bfloat16 for a in args):
+                key += BF16  # run in bfloat16 (autocast): priced at the layer's bfloat16 rate
             self.flops[key] += flops
         elif packet in flop_registry:
             self.flops["other"] += flop_registry[packet](*args, **kwargs, out_val=out)
@@ -114,9 +121,12 @@ def _time_step(step, seconds: float) -> float:
 def best_rate(
     module: nn.Module, input_shape: tuple[int, ...], kind: str, seconds: float = 0.3, max_batch: int | None = None
 ) -> dict:
-    """The best FLOP rate of pass ``kind`` (``fwd``, ``bwd``, ``bwd+input``) of ``module``
-    (a fresh copy) over the batch sizes (up to ``max_batch``) and, for convolutions, the
-    memory formats of the module docstring."""
+    """The best FLOP rate of pass ``kind`` (``fwd``, ``bwd``, ``bwd+input``, each also with
+    the ``-bf16`` suffix: under bfloat16 autocast) of ``module`` (a fresh copy) over the
+    batch sizes (up to ``max_batch``) and, for convolutions, the memory formats of the
+    module docstring."""
+    low = kind.endswith(BF16)
+    kind = kind.removesuffix(BF16)
     conv = isinstance(module, nn.Conv2d)
     layer = type(module)(**_layer_args(module))
     formats = (torch.contiguous_format, torch.channels_last) if conv else (torch.contiguous_format,)
@@ -129,13 +139,16 @@ def best_rate(
             x = x.contiguous(memory_format=fmt) if conv else x
             x.requires_grad_(kind == "bwd+input")
             wrt = [*net.parameters(), *([x] if kind == "bwd+input" else [])]
+            cast = torch.autocast("cpu", dtype=torch.bfloat16, enabled=low)
             if kind == "fwd":
 
-                def step(x=x, net=net):
-                    net(x)
+                def step(x=x, net=net, cast=cast):
+                    with cast:
+                        net(x)
 
             else:
-                out = net(x)
+                with cast:
+                    out = net(x)
                 grad = torch.ones_like(out)
 
                 def step(out=out, grad=grad, wrt=wrt):

@@ -72,6 +72,17 @@ def test_bench_train_writes_its_json(tmp_path):
     assert all(v["gflop_s"] > 0 and v["floor_s"] >= 0 for v in layers.values())
     assert abs(data["kernel_floor_s"] - sum(v["floor_s"] for v in layers.values())) < 1e-9
     assert abs(data["kernel_ratio"] - data["iteration_s"] / data["kernel_floor_s"]) < 1e-6
+    # bf16: the same iterations at precision="bf16", side by side, priced at bfloat16 rates where they ran in it
+    assert data["bf16_iteration_s"] == data["bf16_repeats"][0]["iteration_s"] > 0
+    assert abs(data["bf16_speedup"] - data["iteration_s"] / data["bf16_iteration_s"]) < 1e-9
+    row16 = data["bf16_repeats"][0]
+    assert row16["layer_flops_match_counter"] is True and row16["flop_pass_matches_timed_pass"] is True
+    layers16 = data["bf16_kernel_layers"]
+    assert {"conv 32x3x5x5 fwd-bf16", "conv 64x32x3x3 bwd+input-bf16", "linear 256x9216 fwd-bf16"} <= set(layers16)
+    assert any(k.endswith(("fwd", "bwd+input")) for k in layers16)  # TRPO's Fisher products stay float32
+    assert abs(data["bf16_kernel_floor_s"] - sum(v["floor_s"] for v in layers16.values())) < 1e-9
+    assert abs(data["bf16_kernel_ratio"] - data["bf16_iteration_s"] / data["bf16_kernel_floor_s"]) < 1e-6
+    assert isinstance(data["machine"]["bf16_units"], list)
     row = data["keypoint_ppo"]["1"]
     assert data["keypoint_ppo_steps_per_s"] == row["steps_per_s"] > 0
     assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]

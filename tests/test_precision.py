@@ -161,3 +161,24 @@ def test_trpo_trust_region_runs_in_float32_under_autocast(monkeypatch):
     assert stats["accepted"] == 1.0
     assert states[0] is True and len(states) >= 2 and not any(states[1:])
     assert fvp_states and not any(fvp_states)
+
+
+def test_parity_summary_gives_intervals_per_precision_and_the_overlap():
+    from visgail.studies.precision_parity import parity_job, parity_summary
+
+    jobs = [{"seed": s, "precision": p} for s in range(5) for p in ("fp32", "bf16")]
+    success = {"fp32": [0.50, 0.55, 0.60, 0.52, 0.58], "bf16": [0.10, 0.12, 0.08, 0.11, 0.09]}
+    results = [
+        {"success": success[j["precision"]][j["seed"]], "mean_steps": 100.0 + j["seed"], "train_s": 2.0} for j in jobs
+    ]
+    out = parity_summary(jobs, results)
+    assert out["fp32"]["success"]["values"] == success["fp32"]
+    assert out["fp32"]["success"]["lo"] <= 0.55 <= out["fp32"]["success"]["hi"]
+    assert out["overlap"] is False  # 0.08-0.12 against 0.50-0.60
+    results = [r | {"success": success["fp32"][j["seed"]]} for j, r in zip(jobs, results)]
+    assert parity_summary(jobs, results)["overlap"] is True
+    assert parity_summary(jobs, results)["seconds_ratio"] == 1.0
+    with pytest.raises(ValueError, match="precision"):
+        parity_job(seed=0, precision="fp8", iterations=1, eval_layouts=1, expert_trajectories=1)
+    with pytest.raises(ValueError, match="iterations"):
+        parity_job(seed=0, precision="bf16", iterations=0, eval_layouts=1, expert_trajectories=1)
