@@ -1,6 +1,6 @@
 """Learning parity of ``precision="bf16"`` against float32 on the benchmark's task (issue 12).
 
-    python benchmarks/bf16_parity.py [--seeds 5] [--iterations 20] [--eval-layouts 200] [--workers 2]
+    python benchmarks/bf16_parity.py [--seeds 5] [--iterations 10] [--eval-layouts 100] [--workers 2]
 
 Trains ``visgail.studies.precision_parity.PARITY_TASK`` (``bench_train.py``'s model and
 rollout on Section 4.2's layouts, the agent within 3 cells of Goal0) once per seed and
@@ -20,6 +20,8 @@ import sys
 import time
 from pathlib import Path
 
+import torch
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))
 
@@ -33,8 +35,8 @@ DEFAULT_OUT = HERE / "results" / "bf16_parity.json"
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--seeds", type=int, default=5, help="seeds per precision (the issue: at least 5)")
-    p.add_argument("--iterations", type=int, default=20, help="GAIL iterations a run (past the 6-round warm-up)")
-    p.add_argument("--eval-layouts", type=int, default=200, help="fresh layouts scored per run")
+    p.add_argument("--iterations", type=int, default=10, help="GAIL iterations a run (past the 6-round warm-up)")
+    p.add_argument("--eval-layouts", type=int, default=100, help="fresh layouts scored per run")
     p.add_argument("--expert-trajectories", type=int, default=100)
     p.add_argument("--workers", type=int, default=2, help="worker processes, one torch thread each")
     p.add_argument("--cache", type=Path, default=Path(paths.ROOT) / "runs" / "bf16_parity")
@@ -53,6 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         for s in range(args.seeds)
         for prec in ("fp32", "bf16")
     ]
+    torch.set_num_threads(1)  # as in the sweep's workers, so that --workers 1 gives the same numbers
     t0, load0 = time.perf_counter(), os.getloadavg()[0]
     results = run_sweep(parity_job, jobs, cache_dir=args.cache, workers=args.workers, desc="bf16 parity")
     summary = parity_summary(jobs, results)

@@ -182,3 +182,40 @@ def test_parity_summary_gives_intervals_per_precision_and_the_overlap():
         parity_job(seed=0, precision="fp8", iterations=1, eval_layouts=1, expert_trajectories=1)
     with pytest.raises(ValueError, match="iterations"):
         parity_job(seed=0, precision="bf16", iterations=0, eval_layouts=1, expert_trajectories=1)
+
+
+def test_a_bf16_critic_learns_as_the_fp32_one_does_within_one_context(experts):
+    """Many optimiser steps inside one autocast context (as in a GAIL iteration) must each
+    see the updated weights: autocast's weight cache would keep the first bfloat16 copy."""
+    from visgail.learn.adversarial import train_discriminator
+    from visgail.learn.gail import build_models, make_env
+
+    expert = experts["continuous"]
+    other = generate_dataset(1, 6, obs_type="image", action_type="continuous", seed=1)  # start anywhere
+    obs, act = expert.observations, expert.actions.astype(np.float32)
+    fake_obs = other.observations
+    fake = np.random.default_rng(0).uniform(-1, 1, (len(fake_obs), 2)).astype(np.float32)
+    gaps = {}
+    for precision in PRECISIONS:
+        config = dataclasses.replace(TINY, precision=precision, wgan=WGANConfig(batch_size=64, critic_iters=10))
+        venv = make_env(config)
+        models = build_models(config, venv.single_observation_space.shape, seed=0)
+        venv.close()
+        rng = np.random.default_rng(0)
+        with autocast(precision):
+            stats = [
+                train_discriminator(
+                    models.disc,
+                    models.disc_opt,
+                    (obs, act),
+                    (fake_obs, fake),
+                    config.wgan,
+                    iteration=9,
+                    rng=rng,
+                    clip_params=list(models.disc.net.parameters()),
+                )  # fmt: skip
+                for _ in range(6)
+            ]
+        gaps[precision] = [s["gap"] for s in stats]
+    assert gaps["fp32"][-1] > 5 * abs(gaps["fp32"][0]) > 0  # the float32 critic learns in these steps
+    assert abs(gaps["bf16"][-1] - gaps["fp32"][-1]) < 0.1 * gaps["fp32"][-1], gaps

@@ -34,8 +34,15 @@ def check_precision(precision: str) -> str:
 
 
 def autocast(precision: str) -> torch.autocast:
-    """The autocast context of ``precision`` (a no-op context for ``"fp32"``)."""
-    return torch.autocast("cpu", dtype=torch.bfloat16, enabled=check_precision(precision) == "bf16")
+    """The autocast context of ``precision`` (a no-op context for ``"fp32"``).
+
+    Its weight cache is off: autocast otherwise keeps the first bfloat16 copy of each
+    weight until the outermost context exits, and a GAIL iteration, which runs many
+    optimiser steps inside one context, would keep computing with the weights as they were
+    at its start (measured: a critic that never moved in 60 steps)."""
+    return torch.autocast(
+        "cpu", dtype=torch.bfloat16, enabled=check_precision(precision) == "bf16", cache_enabled=False
+    )
 
 
 def full_precision() -> torch.autocast:
