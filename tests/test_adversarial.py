@@ -173,3 +173,15 @@ def test_image_encoder_matches_its_layers_forward_and_backward():
     torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
     for g, p in zip(grads, enc.parameters()):
         torch.testing.assert_close(g, p.grad, rtol=1e-4, atol=1e-5)
+
+
+def test_image_encoder_and_its_nets_take_an_empty_batch():
+    """Zero frames give zero rows, with and without gradients (the contiguous copy must not
+    hand the in-place LeakyReLU an alias of its input)."""
+    enc = ImageEncoder()
+    empty = torch.zeros(0, 53, 53, 3, dtype=torch.uint8)
+    assert enc(empty).shape == (0, enc.out_dim)
+    disc = Discriminator(enc, discrete=False)
+    assert disc(empty, torch.zeros(0, 2)).shape == (0,)
+    with torch.no_grad():
+        assert enc(empty).shape == (0, enc.out_dim)

@@ -45,7 +45,9 @@ class _ToContiguous(torch.autograd.Function):
 
     @staticmethod
     def forward(x: torch.Tensor) -> torch.Tensor:
-        return x.contiguous()
+        # always a new tensor: the caller's in-place LeakyReLU may not act on an alias of the
+        # input (an already-contiguous one, e.g. an empty batch)
+        return x.clone() if x.is_contiguous() else x.contiguous()
 
     @staticmethod
     def setup_context(ctx, inputs, output) -> None:
