@@ -111,62 +111,49 @@ def gail_step(
     (``visgail.learn.precision``). Raises ``FloatingPointError`` naming the iteration and
     quantity on NaN/Inf."""
     with autocast(config.precision):
-        return _gail_step(models, venv, state, expert, config, iteration=iteration, seed=seed)
-
-
-def _gail_step(
-    models: GAILModels,
-    venv,
-    state: RolloutState,
-    expert: ExpertDataset,
-    config: GAILConfig,
-    *,
-    iteration: int,
-    seed: int,
-) -> tuple[dict[str, float], RolloutState]:
-    t0 = time.perf_counter()
-    gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
-    rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
-    batch, next_state = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
-    if config.encoder == "keypoints":  # pool every frame once, not at every epoch's minibatch
-        batch, expert = prepared_batch(models.policy.encoder, batch), prepared_expert(models.policy.encoder, expert)
-    t1 = time.perf_counter()
-    t, n = batch.num_steps, batch.num_envs
-    extra: dict[str, float] = {}
-    try:
-        if config.discriminator == "airl":
-            disc_stats, rewards, extra = _airl_rewards(models, batch, expert, config, rng)
-        else:
-            disc_stats, rewards, extra = _gan_rewards(models, batch, expert, config, rng, iteration)
-        t2 = time.perf_counter()
-        check_finite("rewards", rewards)
-        if config.reward_norm == "std":
-            extra["reward_std"] = float(rewards.std())
-            rewards = rewards / (extra["reward_std"] + 1e-8)
-        t3 = time.perf_counter()
-        policy_stats = update_from_batch(
-            models.policy,
-            models.value,
-            models.value_opt,
-            batch,
-            rewards,
-            config.optimizer_config,
-            generator=gen,
-            recompute_log_probs=config.shared_encoder,
-            policy_optimizer=models.policy_opt,
-        )
-        for key in ("kl", "entropy", "value_loss"):
-            if key in policy_stats:
-                check_finite(key, policy_stats[key])
-    except FloatingPointError as err:
-        raise FloatingPointError(f"iteration {iteration}: {err}") from None
-    t4 = time.perf_counter()
-    row = {"iteration": iteration, "env_steps": (iteration + 1) * t * n, **episode_metrics(batch)}
-    row |= {f"disc_{k}": v for k, v in disc_stats.items()}
-    row |= policy_stats
-    row |= extra
-    row |= {"rollout_s": t1 - t0, "critic_s": t2 - t1, "reward_s": t3 - t2, "policy_s": t4 - t3, "time_s": t4 - t0}
-    return {k: _json_number(v) for k, v in row.items()}, next_state
+        t0 = time.perf_counter()
+        gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
+        rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
+        batch, next_state = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
+        if config.encoder == "keypoints":  # pool every frame once, not at every epoch's minibatch
+            batch, expert = prepared_batch(models.policy.encoder, batch), prepared_expert(models.policy.encoder, expert)
+        t1 = time.perf_counter()
+        t, n = batch.num_steps, batch.num_envs
+        extra: dict[str, float] = {}
+        try:
+            if config.discriminator == "airl":
+                disc_stats, rewards, extra = _airl_rewards(models, batch, expert, config, rng)
+            else:
+                disc_stats, rewards, extra = _gan_rewards(models, batch, expert, config, rng, iteration)
+            t2 = time.perf_counter()
+            check_finite("rewards", rewards)
+            if config.reward_norm == "std":
+                extra["reward_std"] = float(rewards.std())
+                rewards = rewards / (extra["reward_std"] + 1e-8)
+            t3 = time.perf_counter()
+            policy_stats = update_from_batch(
+                models.policy,
+                models.value,
+                models.value_opt,
+                batch,
+                rewards,
+                config.optimizer_config,
+                generator=gen,
+                recompute_log_probs=config.shared_encoder,
+                policy_optimizer=models.policy_opt,
+            )
+            for key in ("kl", "entropy", "value_loss"):
+                if key in policy_stats:
+                    check_finite(key, policy_stats[key])
+        except FloatingPointError as err:
+            raise FloatingPointError(f"iteration {iteration}: {err}") from None
+        t4 = time.perf_counter()
+        row = {"iteration": iteration, "env_steps": (iteration + 1) * t * n, **episode_metrics(batch)}
+        row |= {f"disc_{k}": v for k, v in disc_stats.items()}
+        row |= policy_stats
+        row |= extra
+        row |= {"rollout_s": t1 - t0, "critic_s": t2 - t1, "reward_s": t3 - t2, "policy_s": t4 - t3, "time_s": t4 - t0}
+        return {k: _json_number(v) for k, v in row.items()}, next_state
 
 
 def _gan_rewards(
