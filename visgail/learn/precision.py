@@ -48,8 +48,3 @@ def autocast(precision: str) -> torch.autocast:
 def full_precision() -> torch.autocast:
     """A context that turns autocast off: float32 inside, whatever encloses it."""
     return torch.autocast("cpu", enabled=False)
-
-
-def autocast_active() -> bool:
-    """Whether CPU autocast to a lower precision is on here."""
-    return torch.is_autocast_enabled("cpu")
