@@ -456,6 +456,7 @@ print(
 results = {
     "notebook": "02_manyhot_baseline",
     "parameters": parameters,
+    "precision": configs[2].precision,
     "settings": {
         "changed": changed,
         "notes": [

@@ -333,6 +333,7 @@ relative = lambda p: p.relative_to(runs_dir.parent).as_posix()  # noqa: E731
 results = {
     "notebook": "03_image_model_training",
     "parameters": parameters,
+    "precision": config.precision,
     "settings": {
         "changed": changed,
         "notes": [

@@ -380,6 +380,7 @@ results = {
         "n_eval": n_eval,
         "n_field_layouts": n_field_layouts,
     },
+    "precision": gail_config.precision,
     "settings": {
         "why": "CPU budget: 150 GAIL iterations and BC on 1000 demos in about 10 minutes on 2 cores"
         if budget == "cpu"

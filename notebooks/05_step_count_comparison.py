@@ -175,6 +175,7 @@ results = {
         "n_fixed_layouts": n_fixed_layouts,
         "max_steps": max_steps,
     },
+    "precision": gail_config.precision,  # the InfoGAIL agent's; BC runs in float32
     **{name: r.to_dict() for name, r in random_layouts.items()},
     "fixed_goal": {name: r.to_dict() for name, r in fixed_layouts.items()},
     "paper": {name: {"mean": m, "std": s} for name, (m, s) in PAPER_STEPS.items()},

@@ -478,6 +478,7 @@ results = {
         "budget": study,
         "budget_profile": budget,
     },
+    "precision": "fp32",  # every study here runs at GAILConfig's default precision or without autocast
     "seeds": SEEDS,
     "reward_bias": {"variants": REWARD_VARIANTS, "rows": reward_rows, "ci": reward_ci, "curves": curve_rows},
     "coverage": {"variants": list(COVERAGE_VARIANTS), "rows": coverage_rows, "ci": coverage_ci | coverage_cos},

@@ -423,6 +423,7 @@ results = {
         "budget": study,
         "budget_profile": budget,
     },
+    "precision": "fp32",  # every run here at GAILConfig's default precision, or without autocast
     "seeds": SEEDS,
     "env_steps_per_run": B.iterations * B.num_envs * B.n_steps,
     "n_eval": B.n_eval,
@@ -443,7 +444,6 @@ results = {
     "settings": {
         "config": headline_runs[0]["config"],
         "cpu_s": sum(r["cpu_s"] for r in headline_runs) + sum(r["cpu_s"] for r in comparison_runs.values()),
-        "precision": "fp32",
     },
 }
 print("wrote", save_json(results, results_dir / f"{NAME}.json"))

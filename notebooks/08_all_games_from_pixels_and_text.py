@@ -321,6 +321,7 @@ results = {
     "action_types": list(ACTION_TYPES),
     "budget": study,
     "budget_profile": budget,
+    "precision": "fp32",  # MissionPolicy's BC and DAgger run without autocast
     "seeds": SEEDS,
     "ablation_seeds": ABLATION_SEEDS,
     "n_eval": B.n_eval,

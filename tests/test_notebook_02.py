@@ -14,7 +14,7 @@ from notebook_runner import committed_outputs as shared_committed_outputs
 NAME = "02_manyhot_baseline"
 FIGURES = ("02_fig3_discriminator.png", "02_episodes.png", "02_fig4_tsne.png", "02_evaluation.png")
 RESULT = f"{NAME}.json"
-KEYS = {"notebook", "parameters", "settings", "expert_data", "encoders", "cartpole", "evaluation", "paper"}
+KEYS = {"notebook", "parameters", "precision", "settings", "expert_data", "encoders", "cartpole", "evaluation", "paper"}
 ENCODER_KEYS = {
     "manyhot_layers",
     "run_dir",
@@ -59,7 +59,7 @@ def test_figures_are_valid_pngs(quick_run, name):
 @pytest.mark.notebook
 def test_results_keys_and_parameters(quick_run):
     res = quick_run[3]
-    assert set(res) == KEYS and res["notebook"] == NAME
+    assert set(res) == KEYS and res["notebook"] == NAME and res["precision"] == "fp32"
     p = res["parameters"]
     assert p["quick"] is True and p["iterations"] == 3 and p["eval_layouts"] == 50 and p["tsne_states"] == 60
     changed = {c["setting"]: c for c in res["settings"]["changed"]}

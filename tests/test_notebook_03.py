@@ -18,7 +18,18 @@ from visgail.learn.gail import load_gail_policy
 NAME = "03_image_model_training"
 FIGURES = ("03_training_curves.png", "03_tsne.png", "03_evaluation.png")
 RESULT = f"{NAME}.json"
-KEYS = {"notebook", "parameters", "settings", "run", "expert_data", "training", "tsne", "evaluation", "paper"}
+KEYS = {
+    "notebook",
+    "parameters",
+    "precision",
+    "settings",
+    "run",
+    "expert_data",
+    "training",
+    "tsne",
+    "evaluation",
+    "paper",
+}
 TRAINING_KEYS = {
     "final_window",
     "first_disc_acc",
@@ -60,7 +71,7 @@ def test_figures_are_valid_pngs(quick_run, name):
 @pytest.mark.notebook
 def test_results_keys_settings_and_training(quick_run):
     res = quick_run[3]
-    assert set(res) == KEYS and res["notebook"] == NAME
+    assert set(res) == KEYS and res["notebook"] == NAME and res["precision"] == "fp32"
     p = res["parameters"]
     assert p["quick"] is True and p["game"] == 1 and p["iterations"] == 3 and p["eval_layouts"] == 20
     changed = {c["setting"]: c for c in res["settings"]["changed"]}

@@ -78,6 +78,7 @@ def test_results_keys_and_quick_parameters(res):
     assert set(res) == {
         "notebook",
         "parameters",
+        "precision",
         "settings",
         "data",
         "expert_distribution",
@@ -88,7 +89,7 @@ def test_results_keys_and_quick_parameters(res):
         "evaluation",
         "checkpoints",
     }
-    assert res["notebook"] == NAME and res["parameters"]["quick"] is True
+    assert res["notebook"] == NAME and res["parameters"]["quick"] is True and res["precision"] == "fp32"
     assert res["parameters"]["budget"] == "paper"
     assert {k: res["parameters"][k] for k in QUICK} == QUICK
     changed = res["settings"]["differs_from_reference"]

@@ -51,7 +51,8 @@ def test_figure_is_a_valid_png(run05):
 @pytest.mark.notebook
 def test_table_schema_and_sane_values(run05):
     res = run05[3]
-    assert {"notebook", "parameters", "fixed_goal", "paper", "settings", *AGENTS} == set(res)
+    assert {"notebook", "parameters", "precision", "fixed_goal", "paper", "settings", *AGENTS} == set(res)
+    assert res["precision"] == "fp32"
     assert res["parameters"]["n_layouts"] == res["parameters"]["n_fixed_layouts"] == 20
     for table in (res, res["fixed_goal"]):
         for name in AGENTS:

@@ -41,7 +41,7 @@ def test_figures_are_valid_pngs(run06, figure):
 def test_every_experiment_has_two_seeds_and_intervals(run06):
     res = run06[3]
     assert {"notebook", "parameters", "seeds", *SECTIONS, "targets", "timing_s", "settings"} <= set(res)
-    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True
+    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True and res["precision"] == "fp32"
     for section in SECTIONS:
         for metric, rows in res[section]["ci"].items():
             assert rows, (section, metric)

@@ -38,7 +38,7 @@ def test_figures_are_valid_pngs(run07, figure):
 @pytest.mark.notebook
 def test_results_hold_the_targets_in_the_issue_shape(run07):
     res = run07[3]
-    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True
+    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True and res["precision"] == "fp32"
     assert set(res["target"]) == ACTION_TYPES and set(res["beats_bc_start"]) == ACTION_TYPES
     for a in ACTION_TYPES:
         t = res["target"][a]

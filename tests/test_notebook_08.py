@@ -31,7 +31,7 @@ def test_figures_are_valid_pngs(run08, figure):
 @pytest.mark.notebook
 def test_results_hold_every_game_in_the_issue_shape(run08):
     res = run08[3]
-    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True
+    assert res["seeds"] == [0, 1] and res["parameters"]["quick"] is True and res["precision"] == "fp32"
     for table in (res["per_game"], *res["per_game_by_action_type"].values()):
         assert set(table) == GAMES
         for g, entry in table.items():

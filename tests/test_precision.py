@@ -219,3 +219,16 @@ def test_a_bf16_critic_learns_as_the_fp32_one_does_within_one_context(experts):
         gaps[precision] = [s["gap"] for s in stats]
     assert gaps["fp32"][-1] > 5 * abs(gaps["fp32"][0]) > 0  # the float32 critic learns in these steps
     assert abs(gaps["bf16"][-1] - gaps["fp32"][-1]) < 0.1 * gaps["fp32"][-1], gaps
+
+
+def test_every_committed_training_result_records_its_precision():
+    """Issue 12: each results JSON of a notebook that trains (02 on) says which precision
+    its runs used; the committed ones all ran in float32."""
+    import json
+
+    from visgail.paths import RESULTS
+
+    paths = sorted(p for p in RESULTS.rglob("*.json") if not p.name.startswith("01_"))
+    assert len(paths) >= 9  # 02-08 at the CPU budget, 04 and 05 at the paper's
+    for path in paths:
+        assert json.loads(path.read_text())["precision"] == "fp32", path
