@@ -7,8 +7,9 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
+from visgail.env.datasets import expert_dataset
 from visgail.env.games import CORNERS, GAME_CLASSES, get_game
-from visgail.learn.augment import mirror_mission
+from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, episode_loss
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
@@ -150,3 +151,31 @@ def test_mirrored_missions_name_the_mirrored_target():
             for fx, fy in ((True, False), (False, True), (True, True)):
                 mm = mirror_mission(game, m, flip_x=fx, flip_y=fy)
                 assert mm in known and mirror_mission(game, mm, flip_x=fx, flip_y=fy) == m
+
+
+def test_transposed_missions_name_the_transposed_target():
+    assert transpose_mission(5, "Go to the tile left of Goal0") == "Go to the tile above Goal0"
+    assert (
+        transpose_mission(6, "Go to 2 tiles left, 1 tile up from Goal0") == "Go to 1 tile left, 2 tiles up from Goal0"
+    )
+    assert transpose_mission(6, "Go to 1 tile right, 3 tiles down from Goal0") == (
+        "Go to 3 tiles right, 1 tile down from Goal0"
+    )
+    assert transpose_mission(11, "Go to the west half") == "Go to the north half"
+    for name, (x, y) in CORNERS.items():
+        assert CORNERS[transpose_mission(7, f"Go to {name}").removeprefix("Go to ")] == (y, x)
+    for game in GAME_CLASSES:  # every transposed mission is a mission of the game; twice is once undone
+        known = set(game_missions(game, 2000))
+        for m in set(game_missions(game, 100)):
+            assert transpose_mission(game, m) in known and transpose_mission(game, transpose_mission(game, m)) == m
+    # the 8 copies of a Game 8 dataset: each expert episode's last move ends on the cell its
+    # mission names (positions are before each move; moves LEFT, UP, RIGHT, DOWN)
+    ds = expert_dataset(8, 6, obs_type="image", action_type="discrete", seed=11, progress=False)
+    eight = mirror_augment(ds, transpose=True)
+    assert eight.n_trajectories == 48 and eight.missions[:24] == mirror_augment(ds).missions
+    moves = np.array([(-1, 0), (0, -1), (1, 0), (0, 1)])
+    for e in range(eight.n_trajectories):
+        row = eight.episode_starts[e + 1] - 1
+        end = np.round(eight.positions[row]).astype(int) + moves[eight.actions[row]]
+        x, y = map(int, eight.missions[e].removeprefix("Go to ").split(","))
+        assert eight.successes[e] and tuple(end) == (x, y), (e, eight.missions[e], end)

@@ -3,9 +3,10 @@
 ``dihedral_augment`` turns a dataset of a symmetric game into 8 datasets, one per
 symmetry of the square (identity, the flips and the transposes), with frames, positions
 and the expert's actions transformed together. ``mirror_augment`` (issue 10) takes the
-four flips only, for any game, and mirrors the mission text with them
-(``mirror_mission``: "left" <-> "right", "north" <-> "south", Game 8's cell, ...). No new
-expert labels are drawn.
+four flips, or with ``transpose=True`` all eight symmetries, for any game, and mirrors the
+mission text with them (``mirror_mission``: "left" <-> "right", "north" <-> "south", Game
+8's cell, ...; ``transpose_mission``: "left" <-> "up", "west" <-> "north", "x,y" ->
+"y,x", ...). No new expert labels are drawn.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
+from visgail.env.games import _tiles
 
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
@@ -110,18 +112,54 @@ def mirror_mission(game: int, mission: str, *, flip_x: bool, flip_y: bool) -> st
     return out
 
 
-def mirror_augment(dataset: ExpertDataset) -> ExpertDataset:
-    """The dataset and its three mirror images (``x`` flipped, ``y`` flipped, both), in that
-    order, missions mirrored with them (``mirror_mission``): 4x the rows, for any game.
+_TRANSPOSED_SIDES = {"left of": "above", "above": "left of", "right of": "below", "below": "right of"}
+_TRANSPOSED_WORDS = {"north": "west", "west": "north", "south": "east", "east": "south"}
+_TRANSPOSED_CORNERS = {"Top-Right": "Bottom-Left", "Bottom-Left": "Top-Right"}
+_SIDE = re.compile(r"^Go to the tile (left of|right of|above|below) Goal0$")
+_OFFSET = re.compile(r"^Go to (\d) tiles? (left|right), (\d) tiles? (up|down) from Goal0$")
+_HALF = re.compile(r"^Go to the (north|south|east|west) half$")
+_CORNER = re.compile(r"^Go to (Top-Right|Bottom-Left)$")
 
-    The flips are exact for the renderer, the moves and the missions of every game; the
-    heading expert's choices transform with them except among equally short routes (its
-    ties go to the x move, and Games 9 and 11 break ties between region cells in row-major
-    order), where the copy takes another equally short one. No transposes: they would turn
-    "left" into "up" and Game 8's ``x,y`` into ``y,x``, and the discrete expert's x-first
-    tie-break would not transform with them."""
-    flips = [(False, False), (True, False), (False, True), (True, True)]
-    parts = [_transform(dataset, False, fx, fy) for fx, fy in flips]
+
+def transpose_mission(game: int, mission: str) -> str:
+    """The mission of the transposed layout (``(x, y) -> (y, x)``): a move left becomes a
+    move up, so Game 5's "left of" <-> "above" and "right of" <-> "below"; Game 6's
+    offsets swap axes ("2 tiles left, 1 tile up" -> "1 tile left, 2 tiles up"); Game 7's
+    Top-Right <-> Bottom-Left (the other corners stay); Game 8's ``x,y`` -> ``y,x``; Game
+    11's north <-> west, south <-> east. Missions of the other games name no direction."""
+    if game == 5 and (m := _SIDE.match(mission)):
+        return f"Go to the tile {_TRANSPOSED_SIDES[m.group(1)]} Goal0"
+    if game == 6 and (m := _OFFSET.match(mission)):
+        nx, dx, ny, dy = int(m.group(1)), m.group(2), int(m.group(3)), m.group(4)
+        horiz = _tiles(ny, "left" if dy == "up" else "right")
+        vert = _tiles(nx, "up" if dx == "left" else "down")
+        return f"Go to {horiz}, {vert} from Goal0"
+    if game == 7 and (m := _CORNER.match(mission)):
+        return f"Go to {_TRANSPOSED_CORNERS[m.group(1)]}"
+    if game == 8 and (m := _CELL.match(mission)):
+        return f"Go to {m.group(2)},{m.group(1)}"
+    if game == 11 and (m := _HALF.match(mission)):
+        return f"Go to the {_TRANSPOSED_WORDS[m.group(1)]} half"
+    return mission
+
+
+def mirror_augment(dataset: ExpertDataset, *, transpose: bool = False) -> ExpertDataset:
+    """The dataset and its three mirror images (``x`` flipped, ``y`` flipped, both), in that
+    order, missions mirrored with them (``mirror_mission``): 4x the rows, for any game; with
+    ``transpose``, then the same four of the transposed dataset (missions through
+    ``transpose_mission`` first): 8x the rows, every symmetry of the square.
+
+    The symmetries are exact for the renderer, the moves and the missions of every game;
+    the heading expert's choices transform with them except among equally short routes
+    (its ties go to the x move, which the transpose turns into the y move, and Games 9 and
+    11 break ties between region cells in row-major order), where the copy takes another
+    equally short one."""
+    flips = [(t, fx, fy) for t in ((False, True) if transpose else (False,))
+             for fx, fy in ((False, False), (True, False), (False, True), (True, True))]  # fmt: skip
+    parts = [_transform(dataset, t, fx, fy) for t, fx, fy in flips]
     game = dataset.meta.game
-    missions = [[mirror_mission(game, m, flip_x=fx, flip_y=fy) for m in dataset.missions] for fx, fy in flips]
+    missions = [
+        [mirror_mission(game, transpose_mission(game, m) if t else m, flip_x=fx, flip_y=fy) for m in dataset.missions]
+        for t, fx, fy in flips
+    ]
     return _stack(dataset, parts, missions)
