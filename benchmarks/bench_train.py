@@ -33,7 +33,8 @@ forward + backward rate torch reaches for that layer alone on this machine, at a
 batch sizes and, for convolutions, in either memory format. Each row gives
 ``kernel_floor_s``, ``kernel_ratio = iteration_s / kernel_floor_s`` (target 1.5) and, per
 layer, its GFLOP, best rate, batch size and format (``kernel_layers``). The layer rates
-are measured once per thread count, after the first timed iteration.
+are measured twice per thread count, after the first timed iteration and after the last,
+and the better of the two is kept (``measurements`` in each layer's entry).
 
 The floor is ``FLOPs / rate``, ``rate`` the median of timed 2048x2048 float32 matmuls run
 with the same thread count just before each timed iteration (so a busy machine slows
@@ -69,11 +70,12 @@ sys.path.insert(0, str(HERE.parent))
 sys.path.insert(0, str(HERE))
 
 import keypoint_ppo  # noqa: E402 (beside this file)
-from kernel_floor import LayerRates, LayerRecorder, kernel_floor  # noqa: E402 (beside this file)
+from kernel_floor import LayerRates, LayerRecorder, kernel_floor, reprice  # noqa: E402 (beside this file)
 
 import visgail.learn.gail as gail_mod  # noqa: E402
 import visgail.learn.onpolicy as loop_mod  # noqa: E402
 from visgail.env.datasets import generate_dataset  # noqa: E402
+from visgail.learn.allocator import reuse_freed_memory  # noqa: E402
 from visgail.learn.gail import GAILConfig, build_models, gail_iteration, make_env  # noqa: E402
 
 DEFAULT_OUT = HERE / "results" / "train.json"
@@ -346,6 +348,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--kernel-seconds", type=float, default=0.3, help="timing per layer configuration (kernel floor)")
     p.add_argument("--kernel-max-batch", type=int, default=None, help="largest batch tried for the kernel floor")
     p.add_argument("--no-bf16", action="store_true", help='skip the precision="bf16" iterations')
+    p.add_argument(
+        "--glibc-default-malloc",
+        action="store_true",
+        help="leave glibc's mmap threshold as it is (train_gail raises it: visgail.learn.allocator)",
+    )
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
     p.add_argument(
@@ -383,6 +390,9 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
             if models16 is not None:
                 rows16.append(measure(models16, venv, expert, config16, i, args.seed, threads, rates))
                 print(f"[{threads} thread(s), bf16] " + _line(rows16[-1]), flush=True)
+        rates.remeasure()  # each layer's rate: the better of two measurements
+        for r in warmup_rows + rows + rows16:
+            r.update(reprice(r, rates))
         final_rate = matmul_rate()[0] / 1e9
     finally:
         venv.close()
@@ -413,6 +423,7 @@ def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     args = parse_args(argv)
+    reused = False if args.glibc_default_malloc else reuse_freed_memory()  # as train_gail does
     if args.only_keypoint_ppo:
         old = json.loads(args.out.read_text()) if args.out.is_file() else {}
         args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -438,6 +449,7 @@ def main(argv: list[str] | None = None) -> int:
                 "python": platform.python_version(),
                 "load_1min_end": os.getloadavg()[0],
                 "ld_preload": os.environ.get("LD_PRELOAD"),
+                "reuse_freed_memory": reused,
                 "bf16_units": bf16_units(),
             },
             "flops_counted_with": "torch.utils.flop_counter.FlopCounterMode (matmuls and convolutions, fwd + bwd)",

@@ -16,7 +16,10 @@ floor prices each layer's FLOPs at the best rate that layer itself reaches here 
 2. ``best_rate`` times each (layer, pass) alone, the forward as in training (autograd
    recording) and the backward repeated on one retained graph, at several batch sizes and,
    for convolutions, in both memory formats (contiguous and channels-last). It keeps the
-   highest rate.
+   highest rate. ``bench_train.py`` measures every (layer, pass) twice, after the first
+   timed iteration and after the last (``LayerRates.remeasure``), and keeps the better
+   of the two: a floor is a best case, and one measurement taken while the shared machine
+   was busy would raise it (seen: a floor of 7.53 s against 4.49-5.12 s in other runs).
 3. ``kernel_floor_s = sum(FLOPs of (layer, pass) / its best rate)``. ``"other"`` is priced
    at the matmul rate. A pass that ran on bfloat16 inputs (``precision="bf16"``'s
    autocast) is its own entry, ``fwd-bf16`` and so on, timed under bfloat16 autocast; the
@@ -175,16 +178,38 @@ def _layer_args(module: nn.Module) -> dict:
 
 
 class LayerRates:
-    """``best_rate`` per layer key, measured on first use and kept (one per thread count)."""
+    """``best_rate`` per layer key, measured on first use and kept (one per thread count);
+    ``remeasure`` times every kept one again and keeps the faster."""
 
     def __init__(self, seconds: float = 0.3, max_batch: int | None = None) -> None:
         self.seconds, self.max_batch = seconds, max_batch
-        self.rates: dict[str, dict] = {}
+        self.rates: dict[tuple[str, str], dict] = {}
+        self.layers: dict[tuple[str, str], tuple[nn.Module, tuple[int, ...]]] = {}
 
     def get(self, key: str, module: nn.Module, input_shape: tuple[int, ...], kind: str) -> dict:
         if (key, kind) not in self.rates:
             self.rates[key, kind] = best_rate(module, input_shape, kind, self.seconds, self.max_batch)
+            self.rates[key, kind]["measurements"] = 1
+            self.layers[key, kind] = (module, input_shape)
         return self.rates[key, kind]
+
+    def remeasure(self) -> None:
+        for (key, kind), (module, shape) in self.layers.items():
+            old, new = self.rates[key, kind], best_rate(module, shape, kind, self.seconds, self.max_batch)
+            self.rates[key, kind] = (new if new["gflop_s"] > old["gflop_s"] else old) | {
+                "measurements": old["measurements"] + 1
+            }
+
+
+def reprice(row: dict, rates: LayerRates) -> dict:
+    """``row``'s ``kernel_floor_s``, ``kernel_ratio`` and ``kernel_layers`` again, each
+    layer's GFLOP at its rate in ``rates`` now (after ``remeasure``)."""
+    layers = {}
+    for key, old in row["kernel_layers"].items():
+        rate = old if key == "other" else rates.rates[tuple(key.rsplit(" ", 1))]
+        layers[key] = {**old, **rate, "floor_s": old["gflop"] / rate["gflop_s"]}
+    floor = sum(v["floor_s"] for v in layers.values())
+    return {"kernel_floor_s": floor, "kernel_ratio": row["iteration_s"] / floor, "kernel_layers": layers}
 
 
 def kernel_floor(recorder: LayerRecorder, matmul_gflop_s: float, rates: LayerRates | None = None) -> dict:

@@ -70,6 +70,9 @@ def test_bench_train_writes_its_json(tmp_path):
     assert "conv 32x3x5x5 bwd+input" not in layers  # the frame needs no gradient
     assert abs(sum(v["gflop"] for v in layers.values()) - row["gflop"]) < 1e-6 * row["gflop"]
     assert all(v["gflop_s"] > 0 and v["floor_s"] >= 0 for v in layers.values())
+    assert all(v["measurements"] == 2 for k, v in layers.items() if k != "other")  # the better of two kept
+    assert all(abs(v["floor_s"] - v["gflop"] / v["gflop_s"]) < 1e-9 for v in layers.values())
+    assert data["machine"]["reuse_freed_memory"] is True  # as train_gail runs
     assert abs(data["kernel_floor_s"] - sum(v["floor_s"] for v in layers.values())) < 1e-9
     assert abs(data["kernel_ratio"] - data["iteration_s"] / data["kernel_floor_s"]) < 1e-6
     # bf16: the same iterations at precision="bf16", side by side, priced at bfloat16 rates where they ran in it

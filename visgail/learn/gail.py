@@ -59,6 +59,7 @@ from visgail.learn.adversarial import (
     train_discriminator,
 )
 from visgail.learn.airl import airl_reward, expert_transitions, policy_transitions, train_airl
+from visgail.learn.allocator import reuse_freed_memory
 from visgail.learn.checkpoint import (
     CheckpointError,
     arrays_to_tensors,
@@ -301,9 +302,12 @@ def train_gail(
     A ``checkpoint.pt`` already in ``run_dir`` is resumed if it was written with the same
     config, seed, expert data and warm start; otherwise a ``CheckpointError`` says what
     differs.
-    Returns the models and all iterations' metrics.
+    Returns the models and all iterations' metrics. Raises glibc's mmap threshold for the
+    process first (``visgail.learn.allocator.reuse_freed_memory``: no page faults on each
+    step's fresh activations; results unchanged).
     """
     check_expert(config, expert)
+    reuse_freed_memory()
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     ckpt_path, metrics_path = run_dir / "checkpoint.pt", run_dir / "metrics.jsonl"
