@@ -48,7 +48,8 @@
 # Each (variant, action type, seed) is one `visgail.studies.all_games.run_all_games` call;
 # `visgail.studies.sweep.run_sweep` spreads them over `workers` processes and caches each
 # finished run under `runs/08_all_games_from_pixels_and_text/` (with its weights), so an
-# interrupted notebook resumes where it stopped.
+# interrupted notebook resumes where it stopped. The cache is keyed by each run's arguments
+# and by the values of the budget it names, so a redefined budget recomputes its runs.
 #
 # Outputs: `figures/08_*.png` and `results/08_all_games_from_pixels_and_text.json`.
 
@@ -64,6 +65,7 @@ workers = 2  # processes for the sweep, one torch thread each
 
 # %%
 import time
+from dataclasses import asdict
 
 import gymnasium as gym
 import matplotlib.pyplot as plt
@@ -131,7 +133,14 @@ jobs = all_games_jobs(
     run_root=str(run_root / "runs"),
 )
 t0 = time.perf_counter()
-runs = run_sweep(run_all_games, jobs, cache_dir=run_root / "sweeps" / study / "runs", workers=workers, desc="runs")
+runs = run_sweep(
+    run_all_games,
+    jobs,
+    cache_dir=run_root / "sweeps" / study / "runs",
+    workers=workers,
+    desc="runs",
+    context={"budget": asdict(B)},
+)  # a redefined budget recomputes its runs
 timing["runs"] = round(time.perf_counter() - t0, 1)
 agent = {a: sorted((r for r in runs if r["variant"] == "film" and r["action_type"] == a), key=lambda r: r["seed"])
          for a in ACTION_TYPES}  # fmt: skip

@@ -42,6 +42,23 @@ def test_a_rerun_reads_the_cache_instead_of_recomputing(tmp_path):
     assert len(list(tmp_path.glob("noisy_mean-*.json"))) == 5
 
 
+def test_a_changed_context_recomputes_and_the_same_context_reads_the_cache(tmp_path):
+    """A budget named by its jobs (``budget="full"``) but redefined: its values, passed as
+    ``context``, key the cache, so the old results are not read as the new ones."""
+    old = {"budget": {"epochs": 10}}
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False, context=old)
+    CALLS.clear()
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False, context={"budget": {"epochs": 10}})
+    assert CALLS == []
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False, context={"budget": {"epochs": 5}})
+    assert sorted(CALLS) == [1, 3]
+    CALLS.clear()
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False)  # no context: its own keys
+    assert sorted(CALLS) == [1, 3] and len(list(tmp_path.glob("noisy_mean-*.json"))) == 6
+    stored = json.loads((tmp_path / f"{job_key(noisy_mean, JOBS[0], old)}.json").read_text())
+    assert stored["context"] == old and stored["job"] == JOBS[0]
+
+
 def test_a_damaged_or_foreign_cache_file_is_recomputed(tmp_path):
     run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False)
     a, b = (tmp_path / f"{job_key(noisy_mean, j)}.json" for j in JOBS[:2])

@@ -38,13 +38,15 @@ FORMAT = "visgail-sweep-result"
 EXECUTORS: tuple[str, ...] = ("local", "ray")
 
 
-def job_key(fn: Callable, job: dict[str, Any]) -> str:
-    """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)``."""
-    text = json.dumps({"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job}, sort_keys=True)
+def job_key(fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> str:
+    """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)`` (and of
+    ``context``, when given: see ``run_sweep``)."""
+    key = {"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job} | ({} if context is None else {"context": context})
+    text = json.dumps(key, sort_keys=True)
     return f"{fn.__name__}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
 
-def _read(path: Path, fn: Callable, job: dict[str, Any]) -> dict | None:
+def _read(path: Path, fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> dict | None:
     try:
         data = json.loads(path.read_text())
     except (OSError, ValueError):
@@ -54,12 +56,15 @@ def _read(path: Path, fn: Callable, job: dict[str, Any]) -> dict | None:
         and data.get("format") == FORMAT
         and data.get("fn") == f"{fn.__module__}.{fn.__qualname__}"
         and data.get("job") == json.loads(json.dumps(job))
+        and data.get("context") == json.loads(json.dumps(context))
     )
     return data["result"] if ok else None
 
 
-def _serialise(fn: Callable, job: dict[str, Any], result: dict) -> str:
+def _serialise(fn: Callable, job: dict[str, Any], result: dict, context: dict[str, Any] | None = None) -> str:
     payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result}
+    if context is not None:
+        payload["context"] = context
     return json.dumps(payload, sort_keys=True, allow_nan=False)
 
 
@@ -85,6 +90,7 @@ def run_sweep(
     executor: str | None = None,
     address: str | None = None,
     connect_timeout: float = 30.0,
+    context: dict[str, Any] | None = None,
 ) -> list[dict]:
     """``[fn(**job) for job in jobs]``, computed on ``workers`` processes (1: in this
     process) and cached per job in ``cache_dir`` (None: no cache).
@@ -92,7 +98,12 @@ def run_sweep(
     ``executor``: ``"local"`` (this machine's process pool) or ``"ray"`` (one Ray task a
     job, ``visgail.studies.ray_executor``; ``workers`` is then the cluster's business);
     None picks ``"ray"`` when ``address`` or ``$VISGAIL_RAY_ADDRESS`` names a head node,
-    else ``"local"``. Either way the results, and the cache files, are the same."""
+    else ``"local"``. Either way the results, and the cache files, are the same.
+
+    ``context``: JSON-ready values that the jobs' results depend on but their arguments do
+    not name, typically the values of the budget a job names (``budget="full"``). They
+    join each cache key and file, so changing a budget's definition recomputes its jobs
+    instead of reading results of the old one."""
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ValueError(f"workers must be a positive integer, got {workers!r}")
     if executor is None:
@@ -102,11 +113,12 @@ def run_sweep(
     jobs = [dict(job) for job in jobs]
     for job in jobs:
         json.dumps(job)  # fail early, naming nothing half-done, on arguments a cache cannot key
+    json.dumps(context)
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-    paths = [cache / f"{job_key(fn, job)}.json" if cache is not None else None for job in jobs]
-    results: list[dict | None] = [_read(p, fn, job) if p is not None else None for p, job in zip(paths, jobs)]
+    paths = [cache / f"{job_key(fn, job, context)}.json" if cache is not None else None for job in jobs]
+    results: list[dict | None] = [_read(p, fn, job, context) if p is not None else None for p, job in zip(paths, jobs)]
     todo = [i for i, r in enumerate(results) if r is None]
     bar = tqdm(
         total=len(jobs), initial=len(jobs) - len(todo), desc=desc or fn.__name__, unit="run", disable=not progress
@@ -115,7 +127,7 @@ def run_sweep(
     def done(i: int, result: dict) -> None:
         if not isinstance(result, dict):
             raise TypeError(f"{fn.__name__} returned {type(result).__name__}, expected a dict")
-        text = _serialise(fn, jobs[i], result)
+        text = _serialise(fn, jobs[i], result, context)
         if paths[i] is not None:
             with atomic_write(paths[i]) as f:
                 f.write(text.encode())
