@@ -213,6 +213,13 @@ def _tiles(n: int, direction: str) -> str:
     return f"{n} tile{'s' if n != 1 else ''} {direction}"
 
 
+def offset_mission(dx: int, dy: int) -> str:
+    """Game 6's mission for the target ``(dx, dy)`` cells from Goal0 (``x`` right, ``y`` down)."""
+    horiz = _tiles(abs(dx), "left" if dx < 0 else "right")
+    vert = _tiles(abs(dy), "up" if dy < 0 else "down")
+    return f"Go to {horiz}, {vert} from Goal0"
+
+
 class RelativeLocation(Game):
     """Offsets of 1 to 3 tiles on each axis, redrawn until the target is inside the grid."""
 
@@ -227,9 +234,7 @@ class RelativeLocation(Game):
             if _inside((g0[0] + dx, g0[1] + dy)):
                 break
         target = place.take((g0[0] + dx, g0[1] + dy))
-        horiz = _tiles(abs(dx), "left" if dx < 0 else "right")
-        vert = _tiles(abs(dy), "up" if dy < 0 else "down")
-        return [(Obj.GOAL0, *g0)], [], _cell_mask([target]), f"Go to {horiz}, {vert} from Goal0"
+        return [(Obj.GOAL0, *g0)], [], _cell_mask([target]), offset_mission(dx, dy)
 
 
 class AbsoluteCorner(Game):

@@ -18,7 +18,7 @@ import numpy as np
 
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
-from visgail.env.games import _tiles
+from visgail.env.games import offset_mission
 
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
@@ -130,10 +130,9 @@ def transpose_mission(game: int, mission: str) -> str:
     if game == 5 and (m := _SIDE.match(mission)):
         return f"Go to the tile {_TRANSPOSED_SIDES[m.group(1)]} Goal0"
     if game == 6 and (m := _OFFSET.match(mission)):
-        nx, dx, ny, dy = int(m.group(1)), m.group(2), int(m.group(3)), m.group(4)
-        horiz = _tiles(ny, "left" if dy == "up" else "right")
-        vert = _tiles(nx, "up" if dx == "left" else "down")
-        return f"Go to {horiz}, {vert} from Goal0"
+        dx = int(m.group(1)) * (-1 if m.group(2) == "left" else 1)
+        dy = int(m.group(3)) * (-1 if m.group(4) == "up" else 1)
+        return offset_mission(dy, dx)
     if game == 7 and (m := _CORNER.match(mission)):
         return f"Go to {_TRANSPOSED_CORNERS[m.group(1)]}"
     if game == 8 and (m := _CELL.match(mission)):
