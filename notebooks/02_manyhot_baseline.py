@@ -146,12 +146,7 @@ final_window = min(5, iterations)  # "final" numbers average the last few iterat
 
 # %%
 expert = expert_dataset(1, n_trajectories, obs_type="manyhot", action_type="discrete", seed=seed, progress=False)
-expert_data = {
-    "n_trajectories": expert.n_trajectories,
-    "n_states": int(len(expert.observations)),
-    "mean_length": float(expert.lengths.mean()),
-    "success_rate": float(expert.successes.mean()),
-}
+expert_data = expert.summary()
 print(
     f"{expert.n_trajectories} demonstrations, {len(expert.observations)} state-action pairs, "
     f"{expert.lengths.mean():.2f} steps on average, observations {expert.observations.shape[1:]}"

@@ -136,12 +136,7 @@ print(f"Game {game}: {mission}")
 
 # %%
 expert = expert_dataset(game, n_trajectories, obs_type="image", action_type="continuous", seed=seed, progress=False)
-expert_data = {
-    "n_trajectories": expert.n_trajectories,
-    "n_states": int(len(expert.observations)),
-    "mean_length": float(expert.lengths.mean()),
-    "success_rate": float(expert.successes.mean()),
-}
+expert_data = expert.summary()
 print(
     f"{expert.n_trajectories} demonstrations, {len(expert.observations)} frame-action pairs, "
     f"{expert.lengths.mean():.2f} steps on average, frames {expert.observations.shape[1:]}"

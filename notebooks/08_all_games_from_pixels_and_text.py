@@ -31,15 +31,17 @@
 #   does not show (Game 2's goals visited so far, Game 4's corner).
 #
 # Data: 100 noisy-expert demonstrations per game (1,100), none with a held-out mission, each
-# with its three mirror images, the mission text mirrored with it ("left" <-> "right",
-# "north" <-> "south", Game 8's cell; `visgail.learn.augment.mirror_augment`). BC on whole
+# with its seven images under the square's other symmetries (the flips and the transposes),
+# the mission text transformed with it ("left" <-> "right" and "left" <-> "up", "north" <->
+# "south" and "west" <-> "north", Game 6's offsets, Game 7's corner, Game 8's cell;
+# `visgail.learn.augment.mirror_augment` with `transpose=True`): 8,800 episodes. BC on whole
 # episodes with truncated backpropagation through time (`visgail.learn.mission_bc`). The
 # DAgger row continues the same agent for one round of expert labels on its own rollouts and
 # counts those labels as expert queries.
 #
 # Held-out missions (`visgail.studies.all_games.HELDOUT`): 20 of Game 8's 100 target cells,
 # 8 of Game 6's 36 offsets, and Game 2's order Goal2, Goal0, Goal1; each set is closed under
-# the mirror flips, so no training image carries one. Per-game numbers are on 500 fresh
+# the flips and the transpose, so no training image carries one. Per-game numbers are on 500 fresh
 # layouts whose missions were trained on; held-out numbers on 500 fresh layouts with
 # held-out missions only. Evaluation as in notebook 05: sampled actions, the 300-step cap
 # (a capped episode counts 300 steps), the noisy expert on the same layouts as the
@@ -113,8 +115,8 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # %% [markdown]
 # ## Which runs get how many seeds
 #
-# One run (BC on 4,400 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
-# agent one DAgger round with its evaluation) costs about 6 to 9 core-minutes on the machine
+# One run (BC on 8,800 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
+# agent one DAgger round with its evaluation) costs about 10 to 15 core-minutes on the machine
 # this notebook's committed run used (an Intel Xeon without AMX, about 2.7x slower on
 # matrix products than the earlier benchmarks' machine; README). **5 seeds:** the agent
 # (FiLM + memory), both action types, with its DAgger row (10 runs). **2 seeds, discrete:**
@@ -283,9 +285,9 @@ for r in gallery.values():  # one viewer per game, its mission in the caption
 # %% [markdown]
 # ## Continuous moves
 #
-# The committed run trains the discrete agent only (`continuous = False`). In this session's
-# first full sweep the continuous agent (same network, a Gaussian head, BC on the same 4,400
-# episodes, 10 epochs) had not learned: seed 0's BC policy reached Game 1's goal on 22% of 50
+# The committed run trains the discrete agent only (`continuous = False`). In an earlier
+# full sweep (2026-12-16) the continuous agent (same network, a Gaussian head, BC on 4,400 episodes,
+# the four flips only then, 10 epochs) had not learned: seed 0's BC policy reached Game 1's goal on 22% of 50
 # fresh layouts (49x the expert's steps), Game 2 on 0%, Game 4 on 32%, Game 9 on 62%, and its
 # capped episodes made the evaluation itself too long for the notebook's budget (its learned
 # std was still 0.54). A probe with the same seed and another batch order left the same

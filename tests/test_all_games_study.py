@@ -23,10 +23,12 @@ from visgail.studies.all_games import (
 )
 
 
-def test_heldout_sets_are_a_fifth_or_more_and_closed_under_the_flips():
+def test_heldout_sets_are_a_fifth_or_more_and_closed_under_the_flips_and_the_transpose():
     assert len(HELDOUT[8]) >= 20 and len(HELDOUT[6]) >= 0.2 * 36 and len(HELDOUT[2]) == 1
     assert all((9 - x, y) in HELDOUT[8] and (x, 9 - y) in HELDOUT[8] for x, y in HELDOUT[8])
     assert all((-dx, dy) in HELDOUT[6] and (dx, -dy) in HELDOUT[6] for dx, dy in HELDOUT[6])
+    assert all((y, x) in HELDOUT[8] for x, y in HELDOUT[8]) and all((b, a) in HELDOUT[6] for a, b in HELDOUT[6])
+    assert all(sum(c[axis] == v for c in HELDOUT[8]) == 2 for axis in (0, 1) for v in range(10))
     # Game 2's missions name goals only, which the flips leave as they are
     assert all(mirror_mission(2, "Go to Goal2, then Goal0, then Goal1", flip_x=fx, flip_y=1) ==
                "Go to Goal2, then Goal0, then Goal1" for fx in (0, 1))  # fmt: skip
@@ -37,10 +39,12 @@ def test_layout_seeds_pick_held_out_layouts_and_demonstrations_avoid_them():
     seeds = layout_seeds(8, 30, start=123, heldout=True)
     assert len(seeds) == 30 and all(mission_key(8, g.sample(seeding.np_random(s)[0])) in HELDOUT[8] for s in seeds)
     policy = MissionPolicy(discrete=True)
-    demos = demonstrations(8, 20, action_type="discrete", seed=0, policy=policy, mirror=True)
-    assert len(demos) == 80
+    demos = demonstrations(8, 20, action_type="discrete", seed=0, policy=policy, mirror=True, transpose=True)
+    assert len(demos) == 160
     cells = {tuple(int(c) for c in m.removeprefix("Go to ").split(",")) for m in demos.missions}
     assert not cells & HELDOUT[8]
+    with pytest.raises(ValueError, match="transpose"):
+        demonstrations(8, 20, action_type="discrete", seed=0, policy=policy, transpose=True)
 
 
 def test_bad_input_is_named_before_any_work():

@@ -109,3 +109,12 @@ def test_positions_match_the_manyhot_agent_channel():
     counts = visited_cells(ds)
     assert np.array_equal(counts, ds.observations[..., 0].astype(int).sum(0))
     assert counts.sum() == len(ds.observations)
+
+
+def test_summary_counts_the_rows_and_the_successes(small):
+    s = small.summary()
+    assert s["n_trajectories"] == len(small.episode_starts) - 1
+    assert s["n_states"] == small.episode_starts[-1] == len(small.actions)
+    assert s["mean_length"] == pytest.approx(s["n_states"] / s["n_trajectories"])
+    assert s["success_rate"] == pytest.approx(np.mean(small.successes))
+    assert 0.0 <= s["success_rate"] <= 1.0

@@ -20,10 +20,13 @@ def _verdict(games: list[str]) -> str:
 @guarded("Beyond · All 11 games from pixels and the mission text (issue 10)", "08_all_games_from_pixels_and_text")
 def section_08(rep: Report, res: dict) -> None:
     seeds, tables = res["seeds"], res["per_game_by_action_type"]
+    budget = res["config"]["budget"]
+    images = "images under the square's 8 symmetries" if budget.get("transpose") else "mirror images"
     rep.add(
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
-        f"the mission string and its own memory; 100 demonstrations per game with their mirror images, "
+        f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
+        f"(the mission text transformed with them), BC for {budget['bc']['epochs']} epochs, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )
     rep.figure("08_per_game.png", "Success and steps relative to the expert per game, without and with DAgger")

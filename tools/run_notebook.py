@@ -42,7 +42,8 @@ def main(argv: list[str] | None = None) -> int:
         "--timeout",
         type=int,
         default=None,
-        help="per-cell timeout in seconds (default: 3600 at the cpu budget, 172800 at the paper budget, "
+        help="per-cell timeout in seconds, a guard against a hung kernel (default: 10800 at the cpu budget, "
+        "where notebook 08's one sweep cell runs about 75 minutes on 2 cores; 172800 at the paper budget, "
         "whose training cells run for hours)",
     )
     parser.add_argument(
@@ -79,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         kernel_name="python3",
         cwd=str(paths.NOTEBOOKS),
         progress_bar=False,
-        execution_timeout=args.timeout or (3600 if params.get("budget", "cpu") == "cpu" else 172800),
+        execution_timeout=args.timeout or (10800 if params.get("budget", "cpu") == "cpu" else 172800),
         start_timeout=60,
     )
     print(f"{args.name}: {time.perf_counter() - start:.1f} s wall", flush=True)

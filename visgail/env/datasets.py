@@ -80,6 +80,17 @@ class ExpertDataset:
         """``(N,)`` steps of each trajectory."""
         return np.diff(self.episode_starts)
 
+    def summary(self) -> dict[str, float | int]:
+        """``n_trajectories``, ``n_states`` (rows), ``mean_length`` (steps) and
+        ``success_rate`` (the fraction of trajectories that reached their goal): the
+        ``data`` block of a results file."""
+        return {
+            "n_trajectories": self.n_trajectories,
+            "n_states": int(len(self.observations)),
+            "mean_length": float(self.lengths.mean()),
+            "success_rate": float(self.successes.mean()),
+        }
+
     def trajectory(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """Observations and actions of trajectory ``i``."""
         a, b = self.episode_starts[i], self.episode_starts[i + 1]

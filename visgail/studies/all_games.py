@@ -1,11 +1,11 @@
 """The all-games study (issue 10, notebook 08): one ``MissionPolicy`` for the 11 games,
 trained on 100 demonstrations per game with some missions held out, evaluated per game.
 
-Held-out missions (``HELDOUT``): no demonstration has one; every evaluation reports them
-apart. Game 8: 20 of the 100 target cells, two in every row and every column (so every
-digit is still read in both places in training); Game 6: 8 of the 36 offsets ``(dx,
-dy)``, ``(+-1, +-2)`` and ``(+-3, +-1)``; Game 2: the order Goal2, Goal0, Goal1 (one of
-six).
+Held-out missions (``HELDOUT``): no demonstration has one, nor any of its mirror or
+transposed images; every evaluation reports them apart. Game 8: 20 of the 100 target
+cells, two in every row and every column (so every digit is still read in both places in
+training); Game 6: 8 of the 36 offsets ``(dx, dy)``, ``(+-1, +-2)`` and ``(+-2, +-1)``;
+Game 2: the order Goal2, Goal0, Goal1 (one of six).
 ``mission_key`` reads a layout's key from its structured fields.
 
 ``run_all_games(variant, seed, action_type, budget)`` trains one agent (``VARIANTS``:
@@ -42,15 +42,16 @@ def _flip(c: int) -> int:
     return 9 - c
 
 
-_QUADRANT = ((0, 2), (1, 4), (2, 1), (3, 3), (4, 0))  # one cell per row and column of the top-left quarter
+_QUADRANT = ((0, 2), (1, 4), (2, 0), (3, 3), (4, 1))
+"""One cell per row and column of the top-left quarter, symmetric under the transpose."""
 HELDOUT: dict[int, frozenset] = {
     2: frozenset({(2, 0, 1)}),
-    6: frozenset((sx * dx, sy * dy) for dx, dy in ((1, 2), (3, 1)) for sx in (1, -1) for sy in (1, -1)),
+    6: frozenset((sx * a, sy * b) for a, b in ((1, 2), (2, 1)) for sx in (1, -1) for sy in (1, -1)),
     8: frozenset((fx(x), fy(y)) for x, y in _QUADRANT for fx in (int, _flip) for fy in (int, _flip)),
 }
 """Per game, the mission keys (``mission_key``) kept out of training: each set is closed
-under the flips of ``visgail.learn.augment.mirror_augment``, so no mirror image of a
-training demonstration has a held-out mission."""
+under the flips and the transpose of ``visgail.learn.augment.mirror_augment``, so no
+image of a training demonstration has a held-out mission."""
 DEMO_SEED_STRIDE: int = 1_000
 """Seed ``s``'s demonstrations are drawn from layout seeds ``s * DEMO_SEED_STRIDE`` on."""
 DAGGER_SEED: int = 700_000
@@ -99,6 +100,7 @@ def demonstrations(
     seed: int,
     policy: MissionPolicy,
     mirror: bool = False,
+    transpose: bool = False,
     data_dir: str | None = None,
 ) -> Episodes:
     """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
@@ -106,7 +108,7 @@ def demonstrations(
     (its layout ``i`` has seed ``+ i``; ``n * 8 // 5`` are drawn, enough for the 20%
     held out; cached in ``data_dir``, default ``visgail.paths.DATA``); with ``mirror``,
     each with its three mirror images (``visgail.learn.augment.mirror_augment``): ``4 n``
-    episodes."""
+    episodes; with ``transpose`` too, its images under all 8 symmetries: ``8 n``."""
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
     ds = expert_dataset(
@@ -116,8 +118,11 @@ def demonstrations(
     keep = [i for i in range(draw) if not is_heldout(game, g.sample(seeding.np_random(start + i)[0]))][:n]
     if len(keep) < n:
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
+    if transpose and not mirror:
+        raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
     if mirror:
-        ds, keep = mirror_augment(ds), [k * draw + i for k in range(4) for i in keep]
+        copies = 8 if transpose else 4
+        ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
     return Episodes.from_dataset(ds, keep, policy)
 
 
@@ -133,11 +138,19 @@ class AllGamesBudget:
     """Step cap of the evaluation episodes (the paper's 300; the quick budget's is short)."""
     mirror: bool = True
     """Train on every demonstration and its three mirror images (missions mirrored too)."""
+    transpose: bool = True
+    """With ``mirror``: and on the transposes of all four, every symmetry of the square."""
     bc: MissionBCConfig = MissionBCConfig()
+
+    def __post_init__(self) -> None:
+        if self.transpose and not self.mirror:
+            raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
-    "full": AllGamesBudget(),
+    # 8 symmetries at 10 epochs (twice the Adam steps of the 4 flips at 10 epochs; a probe on
+    # games 2, 3, 4 and 9 put 5 epochs well short of it), 2 DAgger epochs over the larger set
+    "full": AllGamesBudget(bc=MissionBCConfig(epochs=10, dagger_epochs=2)),
     "quick": AllGamesBudget(
         n_demos=5,
         n_eval=8,
@@ -229,7 +242,7 @@ def run_all_games(
     policy = MissionPolicy(VARIANTS[variant], discrete=action_type == "discrete")
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
-                        data_dir=data_dir) for g in games]
+                        transpose=b.transpose, data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
     kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
