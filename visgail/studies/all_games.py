@@ -109,6 +109,8 @@ def demonstrations(
     held out; cached in ``data_dir``, default ``visgail.paths.DATA``); with ``mirror``,
     each with its three mirror images (``visgail.learn.augment.mirror_augment``): ``4 n``
     episodes; with ``transpose`` too, its images under all 8 symmetries: ``8 n``."""
+    if transpose and not mirror:
+        raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
     ds = expert_dataset(
@@ -118,8 +120,6 @@ def demonstrations(
     keep = [i for i in range(draw) if not is_heldout(game, g.sample(seeding.np_random(start + i)[0]))][:n]
     if len(keep) < n:
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
-    if transpose and not mirror:
-        raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
     if mirror:
         copies = 8 if transpose else 4
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
