@@ -249,6 +249,11 @@ class AbsoluteCorner(Game):
         return [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)], [], _cell_mask([target]), f"Go to {corner}"
 
 
+def cell_mission(x: int, y: int) -> str:
+    """Game 8's mission for the target cell ``(x, y)`` (``x`` right, ``y`` down)."""
+    return f"Go to {x},{y}"
+
+
 class AbsoluteCell(Game):
     number, name, title = 8, "AbsoluteCell", "Navigate to Absolute Location (b)"
     objects = (Obj.AGENT, Obj.GOAL0, Obj.GOAL1)  # both goals are distractors
@@ -257,7 +262,7 @@ class AbsoluteCell(Game):
         g0 = _goal0(place, goal0)
         target, g1 = place.free(), place.free()
         objs = [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)]
-        return objs, [], _cell_mask([target]), f"Go to {target[0]},{target[1]}"
+        return objs, [], _cell_mask([target]), cell_mission(*target)
 
 
 class SpecificTileType(Game):

@@ -18,7 +18,7 @@ import numpy as np
 
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
-from visgail.env.games import offset_mission
+from visgail.env.games import cell_mission, offset_mission
 
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
@@ -108,7 +108,7 @@ def mirror_mission(game: int, mission: str, *, flip_x: bool, flip_y: bool) -> st
     cell = _CELL.match(out) if game == 8 else None
     if cell:
         x, y = int(cell.group(1)), int(cell.group(2))
-        out = f"Go to {GRID - 1 - x if flip_x else x},{GRID - 1 - y if flip_y else y}"
+        out = cell_mission(GRID - 1 - x if flip_x else x, GRID - 1 - y if flip_y else y)
     return out
 
 
@@ -136,10 +136,18 @@ def transpose_mission(game: int, mission: str) -> str:
     if game == 7 and (m := _CORNER.match(mission)):
         return f"Go to {_TRANSPOSED_CORNERS[m.group(1)]}"
     if game == 8 and (m := _CELL.match(mission)):
-        return f"Go to {m.group(2)},{m.group(1)}"
+        return cell_mission(int(m.group(2)), int(m.group(1)))
     if game == 11 and (m := _HALF.match(mission)):
         return f"Go to the {_TRANSPOSED_WORDS[m.group(1)]} half"
     return mission
+
+
+def symmetry_count(*, mirror: bool, transpose: bool) -> int:
+    """How many copies ``mirror_augment`` makes (1 without ``mirror``); ``ValueError`` for
+    ``transpose`` without ``mirror`` (the transposes come with the flips)."""
+    if transpose and not mirror:
+        raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
+    return 8 if transpose else 4 if mirror else 1
 
 
 def mirror_augment(dataset: ExpertDataset, *, transpose: bool = False) -> ExpertDataset:

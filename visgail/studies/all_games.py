@@ -28,7 +28,7 @@ from tqdm.auto import tqdm
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS, Obj
 from visgail.env.datasets import expert_dataset
 from visgail.env.games import GAME_CLASSES, Layout, get_game
-from visgail.learn.augment import mirror_augment
+from visgail.learn.augment import mirror_augment, symmetry_count
 from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, train_bc
@@ -109,8 +109,7 @@ def demonstrations(
     held out; cached in ``data_dir``, default ``visgail.paths.DATA``); with ``mirror``,
     each with its three mirror images (``visgail.learn.augment.mirror_augment``): ``4 n``
     episodes; with ``transpose`` too, its images under all 8 symmetries: ``8 n``."""
-    if transpose and not mirror:
-        raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
+    copies = symmetry_count(mirror=mirror, transpose=transpose)
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
     ds = expert_dataset(
@@ -121,7 +120,6 @@ def demonstrations(
     if len(keep) < n:
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
     if mirror:
-        copies = 8 if transpose else 4
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
     return Episodes.from_dataset(ds, keep, policy)
 
@@ -143,8 +141,7 @@ class AllGamesBudget:
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
-        if self.transpose and not self.mirror:
-            raise ValueError("transpose=True needs mirror=True: the transposes come with the flips")
+        symmetry_count(mirror=self.mirror, transpose=self.transpose)
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
