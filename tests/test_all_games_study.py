@@ -14,6 +14,7 @@ from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy
 from visgail.studies.all_games import (
     HELDOUT,
+    AllGamesBudget,
     demonstrations,
     evaluate_games,
     layout_seeds,
@@ -56,6 +57,12 @@ def test_bad_input_is_named_before_any_work():
         run_all_games("film", 0, budget="huge")
     with pytest.raises(ValueError, match="games"):
         run_all_games("film", 0, games=(12,))
+    with pytest.raises(ValueError, match="transpose=True needs mirror=True"):
+        AllGamesBudget(mirror=False, transpose=True)
+    policy = MissionPolicy(discrete=True)
+    sizes = [len(demonstrations(1, 3, action_type="discrete", seed=0, policy=policy, mirror=m, transpose=t))
+             for m, t in ((False, False), (True, False), (True, True))]  # fmt: skip
+    assert sizes == [3, 12, 24]
 
 
 def test_quick_continuous_run_has_the_documented_shape_and_loadable_weights(tmp_path):
