@@ -116,9 +116,9 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
-# agent one DAgger round with its evaluation) costs about 10 to 15 core-minutes on the machine
-# this notebook's committed run used (an Intel Xeon without AMX, about 2.7x slower on
-# matrix products than the earlier benchmarks' machine; README). **5 seeds:** the agent
+# agent one DAgger round with its evaluation) costs about 18 to 24 core-minutes at 20 BC epochs
+# on the machine this notebook's committed run used (an Intel Xeon without AMX, about 2.7x
+# slower on matrix products than the earlier benchmarks' machine; README). **5 seeds:** the agent
 # (FiLM + memory), both action types, with its DAgger row (10 runs). **2 seeds, discrete:**
 # each ablation (6 runs), enough to see a game fall apart, not to rank close variants;
 # the issue asks for 5.

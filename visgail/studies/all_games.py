@@ -145,9 +145,10 @@ class AllGamesBudget:
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
-    # 8 symmetries at 10 epochs (twice the Adam steps of the 4 flips at 10 epochs; a probe on
-    # games 2, 3, 4 and 9 put 5 epochs well short of it), 2 DAgger epochs over the larger set
-    "full": AllGamesBudget(bc=MissionBCConfig(epochs=10, dagger_epochs=2)),
+    # 8 symmetries at 20 epochs: at 10 the loss was still falling and Games 2 and 4 stayed
+    # below 95% (88.2%, 89.6%); a one-seed probe at 20 put every game at >= 95%. 2 DAgger
+    # epochs over the larger set
+    "full": AllGamesBudget(bc=MissionBCConfig(epochs=20, dagger_epochs=2)),
     "quick": AllGamesBudget(
         n_demos=5,
         n_eval=8,
