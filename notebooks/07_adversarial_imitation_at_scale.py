@@ -75,6 +75,7 @@ from visgail.plots.frames import save_figure
 from visgail.studies.action_field import visited_cells
 from visgail.studies.adversarial import BUDGETS, run_adversarial
 from visgail.studies.gallery import save_json
+from visgail.studies.recurrent_bc import run_recurrent_bc
 from visgail.studies.stats import ci_row, format_ci
 from visgail.studies.sweep import run_sweep
 from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS
@@ -112,12 +113,10 @@ def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="im
     )
 
 
-def sweep(section, jobs):
-    # run_sweep with this notebook's cache folder and workers, timed per section
+def sweep(section, jobs, fn=run_adversarial):
+    # run_sweep of fn with this notebook's cache folder and workers, timed per section
     t0 = time.perf_counter()
-    out = run_sweep(
-        run_adversarial, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section
-    )
+    out = run_sweep(fn, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section)
     timing[section] = round(time.perf_counter() - t0, 1)
     return out
 
@@ -199,11 +198,44 @@ save_figure(fig, figures_dir / "07_budget_curves.png")
 plt.show()
 
 # %% [markdown]
+# ## A recurrent BC agent: memory and the 8 symmetries, no adversary
+#
+# Notebook 08's agent (`visgail.learn.mission_policy.MissionPolicy`: per-cell features, keypoint
+# summaries and a 16-wide GRU over time steps; Game 1's mission text is the same in every
+# episode, so what it adds over the keypoint policy is memory) trained by BC on whole
+# demonstrations: the same 100 each seed's adversarial runs see, under the square's 8
+# symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs
+# (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
+# demonstrations; evaluated on the same 500 layouts per seed as the runs above.
+
+# %%
+recurrent_runs = sweep(
+    "recurrent_bc", [dict(seed=s, action_type=a, budget=study) for a in ACTION_TYPES for s in SEEDS], run_recurrent_bc
+)
+recurrent_rows = [
+    {
+        "action_type": r["action_type"],
+        "seed": r["seed"],
+        "ratio": r["ratio"],
+        "success": r["final"]["success_rate"],
+        "steps": r["final"]["mean"],
+        "expert_steps": r["expert"]["mean"],
+        "expert_queries": r["expert_queries"],
+        "final_loss": r["history"][-1]["train_loss"],
+        "cpu_s": r["cpu_s"],
+    }
+    for r in recurrent_runs
+]
+print(f"recurrent BC: {B.recurrent_bc.epochs} epochs over {recurrent_runs[0]['demonstrations']} episodes")
+print(pd.DataFrame(recurrent_rows).round(3).to_string(index=False))
+
+# %% [markdown]
 # ## Target 1: an agent at the expert's level, without expert queries
 #
-# The candidates are the BC start (BC on the demonstrations and their mirror images) and the
-# adversarial learner on top of it; per action type we report whichever has the lower mean
-# ratio. The target: at most 1.1x the expert's steps with at least 99% success on **every** seed.
+# The candidates are the BC start (BC on the demonstrations and their mirror images), the
+# adversarial learner on top of it and the recurrent BC agent; per action type we report
+# whichever has the lower mean ratio. The target: at most 1.1x the expert's steps with at least
+# 99% success on **every** seed.
 
 
 # %%
@@ -211,12 +243,16 @@ def per_seed(rows, key):
     return [float(r[key]) for r in sorted(rows, key=lambda r: r["seed"])]
 
 
+RECURRENT = "recurrent BC (memory, 8 symmetries)"
 target, target_frame = {}, []
 for a in ACTION_TYPES:
     rows = [r for r in headline_rows if r["action_type"] == a]
     candidates = {
         "BC start (100 demos + mirror images)": (per_seed(rows, "bc_ratio"), per_seed(rows, "bc_success")),
         "log D GAIL from the BC start": (per_seed(rows, "ratio"), per_seed(rows, "success")),
+        RECURRENT: tuple(
+            per_seed([r for r in recurrent_rows if r["action_type"] == a], k) for k in ("ratio", "success")
+        ),
     }
     best = min(candidates, key=lambda k: np.mean(candidates[k][0]))
     ratios, successes = candidates[best]
@@ -243,7 +279,7 @@ print(f"target: ratio <= {TARGET_RATIO}, success >= {TARGET_SUCCESS:.0%} on each
 pd.DataFrame(target_frame)
 
 # %%
-fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), layout="constrained")
+fig, axes = plt.subplots(1, 2, figsize=(12.5, 4.2), layout="constrained")
 for ax, key, bc_key, label in (
     (axes[0], "ratio", "bc_ratio", "agent steps / expert steps"),
     (axes[1], "success", "bc_success", "success rate"),
@@ -253,6 +289,7 @@ for ax, key, bc_key, label in (
         rows = [r for r in headline_rows if r["action_type"] == a]
         table[f"{a}: BC start"] = per_seed(rows, bc_key)
         table[f"{a}: + log D GAIL"] = per_seed(rows, key)
+        table[f"{a}: recurrent BC"] = per_seed([r for r in recurrent_rows if r["action_type"] == a], key)
     refs = (
         {f"target {TARGET_RATIO}x": TARGET_RATIO, "expert": 1.0}
         if key == "ratio"
@@ -429,6 +466,7 @@ results = {
     "n_eval": B.n_eval,
     "target": target,
     "beats_bc_start": beats,
+    "recurrent_bc": {"rows": recurrent_rows, "epochs": B.recurrent_bc.epochs, "agent": RECURRENT},
     "headline": {
         "rows": headline_rows,
         "curves": {f"{r['action_type']}/seed{r['seed']}": r["curve"] for r in headline_runs},
@@ -443,7 +481,9 @@ results = {
     "timing_s": timing,
     "settings": {
         "config": headline_runs[0]["config"],
-        "cpu_s": sum(r["cpu_s"] for r in headline_runs) + sum(r["cpu_s"] for r in comparison_runs.values()),
+        "cpu_s": sum(r["cpu_s"] for r in headline_runs)
+        + sum(r["cpu_s"] for r in comparison_runs.values())
+        + sum(r["cpu_s"] for r in recurrent_runs),
     },
 }
 print("wrote", save_json(results, results_dir / f"{NAME}.json"))

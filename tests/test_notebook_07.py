@@ -52,6 +52,17 @@ def test_results_hold_the_targets_in_the_issue_shape(run07):
     rows = res["headline"]["rows"]
     assert {(r["action_type"], r["seed"]) for r in rows} == {(a, s) for a in ACTION_TYPES for s in (0, 1)}
     assert all(r["expert_queries"] == 0 for r in rows)
+    recurrent = res["recurrent_bc"]
+    assert {(r["action_type"], r["seed"]) for r in recurrent["rows"]} == {(a, s) for a in ACTION_TYPES for s in (0, 1)}
+    assert all(r["expert_queries"] == 0 and r["ratio"] > 0 for r in recurrent["rows"]) and recurrent["epochs"] == 1
+    for a in ACTION_TYPES:  # the target is the candidate with the lowest mean ratio
+        candidates = {
+            "log D GAIL from the BC start": [r["ratio"] for r in rows if r["action_type"] == a],
+            "BC start (100 demos + mirror images)": [r["bc_ratio"] for r in rows if r["action_type"] == a],
+            recurrent["agent"]: [r["ratio"] for r in recurrent["rows"] if r["action_type"] == a],
+        }
+        best = min(candidates, key=lambda k: sum(candidates[k]))
+        assert res["target"][a]["agent"] == best and res["target"][a]["ratio"]["values"] == candidates[best]
 
 
 @pytest.mark.notebook

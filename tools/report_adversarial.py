@@ -21,17 +21,22 @@ def section_07(rep: Report, res: dict) -> None:
     )
     rep.figure("07_budget_curves.png", f"Success and steps against policy env-steps, {len(seeds)} seeds")
     rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
+    recurrent = res.get("recurrent_bc", {"rows": []})
     for a in ("discrete", "continuous"):
         rows = [r for r in res["headline"]["rows"] if r["action_type"] == a]
-        for name, rk, sk in (
-            ("BC start", "bc_ratio", "bc_success"),
-            ("log D GAIL from the BC start", "ratio", "success"),
+        mine = [r for r in recurrent["rows"] if r["action_type"] == a]
+        for name, group, rk, sk in (
+            ("BC start", rows, "bc_ratio", "bc_success"),
+            ("log D GAIL from the BC start", rows, "ratio", "success"),
+            (f"{recurrent.get('agent')}, {recurrent.get('epochs')} epochs", mine, "ratio", "success"),
         ):
-            rs, ss = [r[rk] for r in rows], [r[sk] for r in rows]
+            if not group:
+                continue
+            rs, ss = [r[rk] for r in group], [r[sk] for r in group]
             at = sum(x <= th["ratio"] and y >= th["success"] for x, y in zip(rs, ss))
             rep.add(
                 f"| {a} | {name} | {min(rs):.3f}-{max(rs):.3f} (mean {sum(rs) / len(rs):.3f}) | "
-                f"{min(ss):.1%}-{max(ss):.1%} | {at} of {len(rows)} |"
+                f"{min(ss):.1%}-{max(ss):.1%} | {at} of {len(group)} |"
             )
     rep.table()
     for a, t in res["target"].items():

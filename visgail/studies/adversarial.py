@@ -41,6 +41,7 @@ from visgail.learn.bc import BCConfig, train_bc
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.gail_config import GAILModels, build_policy
+from visgail.learn.mission_bc import MissionBCConfig
 from visgail.learn.nets import prepare_observations
 from visgail.learn.ppo import PPOConfig
 from visgail.studies.action_field import layout_with_agent_everywhere
@@ -113,6 +114,13 @@ class AdversarialBudget:
     """Layouts rolled out side by side."""
     n_steps: int = BASE.n_steps
     """Steps of each per iteration."""
+    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80)
+    """Training of the recurrent BC agent (``visgail.studies.recurrent_bc``, no adversary):
+    passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
+    08's). 80, not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
+    ``EVAL_SEED``) gave continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
+    seeds 1 and 2: 1.031 and 1.083 at 40, 1.030 and 1.040 at 80; discrete was 1.002-1.007
+    at 20 (about 40 CPU-s a run at 20 epochs, 120 at 80, on an AMD EPYC core)."""
 
     def __post_init__(self) -> None:
         for name in ("n_demos", "iterations", "eval_every", "n_eval_curve", "n_eval", "num_envs", "n_steps"):
@@ -132,6 +140,7 @@ BUDGETS: dict[str, AdversarialBudget] = {
         bc=BCConfig(epochs=2, batch_size=64, lr=1e-3, lr_decay=1.0),
         num_envs=16,
         n_steps=128,
+        recurrent_bc=MissionBCConfig(epochs=1),
     ),
     "paper": AdversarialBudget(iterations=490, eval_every=49),
 }
