@@ -206,7 +206,13 @@ class AdjacentLocation(Game):
         side = sides[int(rng.integers(len(sides)))]
         dx, dy = _SIDES[side]
         target = place.take((g0[0] + dx, g0[1] + dy))
-        return [(Obj.GOAL0, *g0)], [], _cell_mask([target]), f"Go to the tile {side} Goal0"
+        return [(Obj.GOAL0, *g0)], [], _cell_mask([target]), side_mission(side)
+
+
+def side_mission(side: str) -> str:
+    """Game 5's mission for the tile ``side`` of Goal0 (``"left of"``, ``"right of"``,
+    ``"above"`` or ``"below"``)."""
+    return f"Go to the tile {side} Goal0"
 
 
 def _tiles(n: int, direction: str) -> str:
@@ -246,7 +252,12 @@ class AbsoluteCorner(Game):
         corner = names[int(rng.integers(len(names)))]
         target = place.take(CORNERS[corner])
         g0, g1 = _goal0(place, goal0), place.free()
-        return [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)], [], _cell_mask([target]), f"Go to {corner}"
+        return [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)], [], _cell_mask([target]), corner_mission(corner)
+
+
+def corner_mission(corner: str) -> str:
+    """Game 7's mission for ``corner``, a key of ``CORNERS``."""
+    return f"Go to {corner}"
 
 
 def cell_mission(x: int, y: int) -> str:
@@ -311,7 +322,12 @@ class AbstractLocation(Game):
         h = GRID_SIZE // 2
         {"north": region[:h], "south": region[h:], "west": region[:, :h], "east": region[:, h:]}[half][...] = True
         g0, g1 = _goal0(place, goal0), place.free()
-        return [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)], [], region, f"Go to the {half} half"
+        return [(Obj.GOAL0, *g0), (Obj.GOAL1, *g1)], [], region, half_mission(half)
+
+
+def half_mission(half: str) -> str:
+    """Game 11's mission for the ``half`` of the grid (north, south, east or west)."""
+    return f"Go to the {half} half"
 
 
 GAME_CLASSES: dict[int, type[Game]] = {

@@ -18,7 +18,7 @@ import numpy as np
 
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
-from visgail.env.games import cell_mission, offset_mission
+from visgail.env.games import cell_mission, corner_mission, half_mission, offset_mission, side_mission
 
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
@@ -128,17 +128,17 @@ def transpose_mission(game: int, mission: str) -> str:
     Top-Right <-> Bottom-Left (the other corners stay); Game 8's ``x,y`` -> ``y,x``; Game
     11's north <-> west, south <-> east. Missions of the other games name no direction."""
     if game == 5 and (m := _SIDE.match(mission)):
-        return f"Go to the tile {_TRANSPOSED_SIDES[m.group(1)]} Goal0"
+        return side_mission(_TRANSPOSED_SIDES[m.group(1)])
     if game == 6 and (m := _OFFSET.match(mission)):
         dx = int(m.group(1)) * (-1 if m.group(2) == "left" else 1)
         dy = int(m.group(3)) * (-1 if m.group(4) == "up" else 1)
         return offset_mission(dy, dx)
     if game == 7 and (m := _CORNER.match(mission)):
-        return f"Go to {_TRANSPOSED_CORNERS[m.group(1)]}"
+        return corner_mission(_TRANSPOSED_CORNERS[m.group(1)])
     if game == 8 and (m := _CELL.match(mission)):
         return cell_mission(int(m.group(2)), int(m.group(1)))
     if game == 11 and (m := _HALF.match(mission)):
-        return f"Go to the {_TRANSPOSED_WORDS[m.group(1)]} half"
+        return half_mission(_TRANSPOSED_WORDS[m.group(1)])
     return mission
 
 
