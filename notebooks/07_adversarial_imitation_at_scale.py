@@ -144,15 +144,15 @@ def row(run):
 # %% [markdown]
 # ## Which runs get 5 seeds
 #
-# One iteration (2,048 policy steps) costs 0.9 s on one core of the machine the earlier
-# benchmarks ran on, and 2.4 s on the slower one this notebook's committed run used
-# (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README records both).
-# A 1M-step run therefore costs 8 to 20 core-minutes, and the 45-minute budget on two cores
-# holds 4 to 11 of them: not the 18 runs below. Every run is 401,408 steps instead. The curves
-# say what that costs (committed run): the discrete 5-seed curves are flat from about 170,000
-# steps, the continuous ones still fall slowly until about 340,000; the positive-reward
-# collapses show at the first curve point (57,344 steps); the from-scratch run is still
-# improving at its end, and DAC's absorbing run swings throughout.
+# One iteration (2,048 policy steps) costs 0.9 to 2.4 s on one core of the machines this
+# project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
+# records them). A 1M-step run therefore costs 8 to 20 core-minutes, and the 45-minute budget
+# on two cores holds 4 to 11 of them: not the 18 runs below. Every run is 401,408 steps
+# instead. The curves say what that costs (committed run): the discrete 5-seed curves are flat
+# from the first point (57,344 steps), the continuous ones still fall at the end (9.0 steps to
+# the goal at 57,344, 5.9 at 401,408, seed means on 100 layouts); the positive-reward collapses
+# show at the first curve point; the from-scratch run is still improving at its end, and DAC's
+# absorbing run swings throughout.
 #
 # **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
 # measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the
