@@ -415,7 +415,8 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
 
 def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
     """``keypoint_ppo_steps_per_s`` (at the first thread count) and the rows behind it."""
-    rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed) for t in args.threads}
+    rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed) | {"cpu": cpu_model()}
+            for t in args.threads}  # fmt: skip
     for r in rows.values():
         print(keypoint_ppo.line(r), flush=True)
     return {"keypoint_ppo_steps_per_s": rows[str(args.threads[0])]["steps_per_s"], "keypoint_ppo": rows}
