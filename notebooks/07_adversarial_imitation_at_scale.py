@@ -59,6 +59,7 @@ output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under
 workers = 2  # processes for the sweeps, one torch thread each
 
 # %%
+import dataclasses
 import time
 
 import matplotlib.pyplot as plt
@@ -77,7 +78,7 @@ from visgail.studies.adversarial import BUDGETS, run_adversarial
 from visgail.studies.gallery import save_json
 from visgail.studies.recurrent_bc import run_recurrent_bc
 from visgail.studies.stats import ci_row, format_ci
-from visgail.studies.sweep import run_sweep
+from visgail.studies.sweep import job_key, run_sweep
 from visgail.studies.target_agent import TARGET_RATIO, TARGET_SUCCESS
 
 torch.set_num_threads(1)
@@ -98,25 +99,25 @@ print(
 )
 
 
+# the budget's values join every cache key and checkpoint folder: a changed budget recomputes
+CONTEXT = {"budget": dataclasses.asdict(B)}
+
+
 def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="image"):
     # one run_adversarial call, its checkpoint folder under this notebook's runs/
     name = f"{variant}_{action_type}_{start}_{optimizer}_{obs}"
-    return dict(
-        variant=variant,
-        seed=s,
-        action_type=action_type,
-        start=start,
-        optimizer=optimizer,
-        obs=obs,
-        budget=study,
-        run_dir=str(run_root / "runs" / study / name / f"seed{s}"),
-    )
+    args = dict(variant=variant, seed=s, action_type=action_type, start=start, optimizer=optimizer, obs=obs)
+    args["budget"] = study
+    key = job_key(run_adversarial, args, CONTEXT)
+    return args | {"run_dir": str(run_root / "runs" / study / name / f"seed{s}-{key[-12:]}")}
 
 
 def sweep(section, jobs, fn=run_adversarial):
     # run_sweep of fn with this notebook's cache folder and workers, timed per section
     t0 = time.perf_counter()
-    out = run_sweep(fn, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section)
+    out = run_sweep(
+        fn, jobs, cache_dir=run_root / "sweeps" / study / section, workers=workers, desc=section, context=CONTEXT
+    )
     timing[section] = round(time.perf_counter() - t0, 1)
     return out
 
