@@ -181,11 +181,16 @@ def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) ->
     return policy
 
 
+def evaluate_layouts(agent, n: int, *, obs_type: str, action_type: str, seed: int) -> dict[str, float | int]:
+    """``agent`` (a ``visgail.learn.evaluate`` policy) on seed ``seed``'s evaluation layouts:
+    the first episode of each of ``n`` Game 1 layouts from ``EVAL_SEED + seed`` (the layouts
+    every learner of this study, and ``visgail.studies.recurrent_bc``, is measured on)."""
+    return evaluate(agent, 1, n, obs_type=obs_type, action_type=action_type, seed=EVAL_SEED + seed).to_dict()
+
+
 def _policy_eval(policy: torch.nn.Module, n: int, config: GAILConfig, seed: int) -> dict[str, float | int]:
     agent = torch_policy(policy, deterministic=False, seed=seed)
-    return evaluate(
-        agent, 1, n, obs_type=config.obs_type, action_type=config.action_type, seed=EVAL_SEED + seed
-    ).to_dict()
+    return evaluate_layouts(agent, n, obs_type=config.obs_type, action_type=config.action_type, seed=seed)
 
 
 def _curve_point(models: GAILModels, rows: list[dict], since: int, n: int, config: GAILConfig, seed: int) -> dict:
@@ -240,8 +245,8 @@ def run_adversarial(
     out: dict[str, Any] = {
         "variant": variant, "seed": seed, "action_type": action_type, "start": start, "optimizer": optimizer,
         "obs": obs,
-        "expert": evaluate(expert_policy(seed=seed), 1, b.n_eval, action_type=action_type,
-                           seed=EVAL_SEED + seed).to_dict(),
+        "expert": evaluate_layouts(expert_policy(seed=seed), b.n_eval, obs_type="image", action_type=action_type,
+                                   seed=seed),
         "bc_start": None, "expert_queries": 0, "config": dataclasses.asdict(config),
     }  # fmt: skip
     if bc_policy is not None:

@@ -27,10 +27,10 @@ import torch
 
 from visgail.env.datasets import expert_dataset
 from visgail.learn.augment import mirror_augment
-from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
+from visgail.learn.evaluate import expert_policy
 from visgail.learn.mission_bc import Episodes, MissionEnvPolicy, train_bc
 from visgail.learn.mission_policy import MissionPolicy
-from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget
+from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget, evaluate_layouts
 from visgail.studies.all_games import VARIANTS
 from visgail.studies.results import choose_budget, jsonable
 
@@ -69,9 +69,9 @@ def run_recurrent_bc(
     opt = torch.optim.Adam(policy.parameters(), lr=b.recurrent_bc.lr)
     train_bc(policy, data, b.recurrent_bc, epochs=b.recurrent_bc.epochs, opt=opt,
              rng=np.random.default_rng([seed, 8]), history=history, phase="bc")  # fmt: skip
-    kw = dict(obs_type="image", action_type=action_type, seed=EVAL_SEED + seed)
-    final = evaluate(MissionEnvPolicy(policy, seed=seed), 1, b.n_eval, **kw).to_dict()
-    expert = evaluate(expert_policy(seed=seed), 1, b.n_eval, **kw).to_dict()
+    kw = dict(obs_type="image", action_type=action_type, seed=seed)
+    final = evaluate_layouts(MissionEnvPolicy(policy, seed=seed), b.n_eval, **kw)
+    expert = evaluate_layouts(expert_policy(seed=seed), b.n_eval, **kw)
     return jsonable(
         {
             "seed": seed,
