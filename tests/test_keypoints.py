@@ -48,3 +48,61 @@ def test_trained_keypoint_tracks_the_agent():
 def test_bad_sizes_raise():
     with pytest.raises(ValueError, match="keypoints"):
         CellKeypointEncoder(keypoints=0)
+
+
+def _frames(game: int, n: int) -> torch.Tensor:
+    from visgail.env.datasets import generate_dataset
+
+    demos = generate_dataset(game, 4, obs_type="image", action_type="discrete", seed=0)
+    return torch.from_numpy(demos.observations[:n])
+
+
+@pytest.mark.parametrize("game", [1, 2])
+def test_fast_mode_computes_the_same_function_and_gradients(game):
+    """``matmul=True`` (matrix-product pooling, colour-grouped soft-argmax) against the
+    plain 1x1-convolution encoder with the same weights, on real frames (few distinct cell
+    colours: the grouped path) and on noise (every cell distinct: the dense fallback)."""
+    torch.manual_seed(0)
+    fast, plain = CellKeypointEncoder(matmul=True), CellKeypointEncoder()
+    plain.load_state_dict(fast.state_dict())
+    noise = torch.randint(0, 256, (6, 53, 53, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(1))
+    for x in (_frames(game, 150), noise):
+        assert torch.allclose(fast.prepare(x), plain.prepare(x), atol=1e-6)
+        out_fast, out_plain = fast(x), plain(x)
+        assert torch.allclose(out_fast, out_plain, atol=1e-6)
+        fast.zero_grad(), plain.zero_grad()
+        (out_fast**2).sum().backward()
+        (out_plain**2).sum().backward()
+        for (name, a), (_, b) in zip(fast.named_parameters(), plain.named_parameters(), strict=True):
+            assert torch.allclose(a.grad, b.grad, atol=1e-6), name
+
+
+def test_distinct_rows_is_exact_and_falls_back_on_nan():
+    from visgail.learn.keypoints import distinct_rows
+
+    frames = CellKeypointEncoder(matmul=True).prepare(_frames(1, 64))
+    rows = frames.flatten(2).transpose(1, 2).reshape(-1, 3)
+    palette, inverse = distinct_rows(rows)
+    assert torch.equal(palette[inverse], rows)
+    assert len(palette) == len(torch.unique(rows, dim=0)) < 100 < len(rows)
+    rows[5, 1] = float("nan")  # NaN equals nothing: the identity, not a wrong palette
+    palette, inverse = distinct_rows(rows)
+    assert palette is rows and torch.equal(inverse, torch.arange(len(rows)))
+
+
+def test_grouped_keypoints_survive_an_underflowing_frame():
+    """Frame 1's colours all score 200 below frame 2's best colour: the palette-wide shift
+    underflows its sum, and the frame is redone with its own shift, as softmax would be."""
+    from visgail.learn.keypoints import grouped_keypoints
+
+    enc = CellKeypointEncoder(keypoints=1, grid=2)
+    inverse = torch.tensor([[0, 1, 1, 0], [1, 1, 1, 1], [2, 0, 1, 1]])
+    scores = torch.tensor([[0.0], [-200.0], [5.0]], requires_grad=True)
+    dense = scores.detach().clone().requires_grad_(True)
+    p = dense[inverse].squeeze(-1).softmax(-1)
+    want = torch.stack([p @ enc.grid_x, p @ enc.grid_y], dim=1)
+    got = grouped_keypoints(scores, inverse, enc.grid_x, enc.grid_y)
+    assert torch.allclose(got, want, atol=1e-6)
+    got.sum().backward()
+    want.sum().backward()
+    assert torch.isfinite(scores.grad).all() and torch.allclose(scores.grad, dense.grad, atol=1e-6)

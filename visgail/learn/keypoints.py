@@ -21,6 +21,8 @@ priors the task has:
 
 from __future__ import annotations
 
+import functools
+
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -52,6 +54,87 @@ def map_features(
     return torch.cat(per_map, dim=2), logits.logsumexp(-1)
 
 
+PREPARE_CHUNK = 64
+"""Frames ``prepare`` pools at a time (``matmul`` mode): a chunk's float copy fits in cache."""
+
+
+@functools.cache
+def pool_matrix(size: int, grid: int) -> torch.Tensor:
+    """``(grid, size)`` rows averaging the pixel bins ``AdaptiveAvgPool`` uses: bin ``i``
+    covers ``[floor(i * size / grid), ceil((i + 1) * size / grid))``."""
+    weights = torch.zeros(grid, size)
+    for i in range(grid):
+        start, end = (i * size) // grid, -((-(i + 1) * size) // grid)
+        weights[i, start:end] = 1.0 / (end - start)
+    return weights
+
+
+def distinct_rows(rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """``(palette, inverse)`` with ``palette[inverse]`` equal to ``rows`` ``(R, D)``
+    element for element: ``palette`` ``(U, D)`` holds each distinct row once (in no
+    promised order), ``inverse`` ``(R,)`` long. A function applied row by row then runs
+    on ``U`` rows instead of ``R``.
+
+    Rows are told apart by a 64-bit hash of their float32 bits (a 1-D ``torch.unique``,
+    far cheaper than ``unique(dim=0)``), and the result is checked: if two different rows
+    ever shared a hash, or a row holds NaN (equal to nothing), or ``rows`` is not float32,
+    ``palette`` is ``rows`` itself and ``inverse`` the identity, so the answer is exact."""
+    identity = torch.arange(rows.shape[0], device=rows.device)
+    if rows.shape[0] == 0 or rows.dtype != torch.float32:
+        return rows, identity
+    with torch.no_grad():
+        bits = rows.detach().contiguous().view(torch.int32).to(torch.int64)
+        key = bits[:, 0]
+        for d in range(1, rows.shape[1]):  # int64 products wrap around; a collision is caught below
+            key = key * 0x9E3779B97F4A7C15 + bits[:, d]
+        _, inverse = torch.unique(key, return_inverse=True)
+        first = torch.full((int(inverse.max()) + 1,), rows.shape[0], device=rows.device)
+        first = first.scatter_reduce(0, inverse, identity, "amin")
+        if not torch.equal(rows[first][inverse], rows):
+            return rows, identity
+    return rows[first], inverse
+
+
+def grouped_keypoints(
+    scores: torch.Tensor, inverse: torch.Tensor, grid_x: torch.Tensor, grid_y: torch.Tensor
+) -> torch.Tensor:
+    """The soft-argmax keypoints of score maps whose cells take few distinct values:
+    ``scores`` ``(U, K)`` per distinct cell colour, ``inverse`` ``(B, C)`` each cell's
+    colour, ``grid_x`` / ``grid_y`` ``(C,)`` cell centres. Returns ``(B, 2K)``, equal to
+    ``softmax(scores[inverse]) @ grid`` (x then y) up to rounding.
+
+    A softmax over cells groups by colour: with ``n[b, u]`` the number of frame ``b``'s
+    cells of colour ``u`` and ``gx[b, u]`` the sum of their centres,
+    ``x_bk = sum_u gx[b, u] e^(s_uk) / sum_u n[b, u] e^(s_uk)``: three ``(B, U) @ (U, K)``
+    products, so the gradient reaches the ``U`` scores without a scatter over every cell
+    (slow on two threads) and without ``(B, C, K)`` tensors. The exponent is shifted by
+    each map's largest score over the palette; should a frame's sum underflow (its
+    colours all score about 87 below another frame's), that frame is recomputed with its
+    own shift, as the plain softmax would."""
+    b, u = inverse.shape[0], scores.shape[0]
+    flat = (torch.arange(b, device=inverse.device)[:, None] * u + inverse).flatten()
+    with torch.no_grad():
+        tables = [
+            torch.bincount(flat, weights=w, minlength=b * u).view(b, u).float()
+            for w in (None, grid_x.repeat(b), grid_y.repeat(b))
+        ]
+    scores = scores.float()
+    e = (scores - scores.detach().amax(0)).exp()  # (U, K)
+    counts, sum_x, sum_y = tables
+    z = counts @ e
+    low = (z.detach() < 1e-30).any(1)
+    z = z.masked_fill(low[:, None], 1.0)  # those rows are recomputed below; no 0/0 in the graph
+    out = torch.cat([(sum_x @ e) / z, (sum_y @ e) / z], dim=1)
+    if bool(low.any()):  # per-frame shift for the frames whose sum underflowed
+        present = counts[low, :, None] > 0
+        shift = scores.detach()[None].masked_fill(~present, float("-inf")).amax(1, keepdim=True)
+        el = (scores[None] - shift).clamp(max=0.0).exp()  # (L, U, K); absent colours clamped
+        zl = (counts[low, :, None] * el).sum(1)
+        fix = torch.cat([(sum_x[low, :, None] * el).sum(1) / zl, (sum_y[low, :, None] * el).sum(1) / zl], dim=1)
+        out = out.index_put((low.nonzero().squeeze(1),), fix)
+    return out
+
+
 class CellKeypointEncoder(nn.Module):
     """``(B, H, W, 3)`` uint8 frames -> ``(B, 2 * keypoints)`` expected cell coordinates."""
 
@@ -67,10 +150,11 @@ class CellKeypointEncoder(nn.Module):
         self.keypoints = keypoints
         self.grid = grid
         self.matmul = bool(matmul)
-        # matmul: the per-cell MLP as matrix products over the cells (the same function and
-        # weights; about 3x faster forward and backward at minibatch sizes on this CPU, last
-        # bits may round differently). Off by default: notebook 06's committed results were
-        # computed with the 1x1 convolutions; GAIL's encoder="keypoints" turns it on.
+        # matmul: the same function and weights, computed faster (last bits may round
+        # differently): the per-cell MLP as matrix products over the cells, and ``forward``
+        # by colour groups (``grouped_keypoints``) when a batch holds fewer distinct cell
+        # colours than a frame has cells. Off by default: notebook 06's committed results
+        # were computed with the 1x1 convolutions; GAIL's encoder="keypoints" turns it on.
         self.out_dim = 2 * keypoints
 
     def prepare(self, obs: torch.Tensor) -> torch.Tensor:
@@ -78,6 +162,15 @@ class CellKeypointEncoder(nn.Module):
         colours: the encoder's parameter-free first step. A learner that reads the same
         frames many times (PPO's epochs, the discriminator's steps) prepares them once;
         ``forward`` takes either form."""
+        if self.matmul:  # pool first (a linear map: two small products), then normalise
+            if obs.shape[0] > PREPARE_CHUNK:  # chunks that stay in cache: 3x faster here
+                return torch.cat([self.prepare(obs[a : a + PREPARE_CHUNK]) for a in range(0, len(obs), PREPARE_CHUNK)])
+            weights = pool_matrix(obs.shape[1], self.grid).to(obs.device)
+            b, h, w, c = obs.shape
+            with torch.autocast(obs.device.type, enabled=False):  # float32 like the pooling it replaces
+                rows = torch.matmul(weights, obs.float().view(b, h, w * c))  # (B, grid, W * C)
+                cells = torch.matmul(rows.view(b, self.grid, w, c).permute(0, 3, 1, 2), weights.T)
+            return (cells - 128.0) / 128.0
         x = (obs.float() - 128.0) / 128.0
         return self.pool(x.permute(0, 3, 1, 2))
 
@@ -90,10 +183,21 @@ class CellKeypointEncoder(nn.Module):
         x = obs if self.is_prepared(obs) else self.prepare(obs)
         if not self.matmul:
             return self.cell(x).flatten(2)
+        return self.cell_scores(x.flatten(2).transpose(1, 2)).transpose(1, 2)
+
+    def cell_scores(self, colours: torch.Tensor) -> torch.Tensor:
+        """``(N, 3)`` cell colours -> ``(N, keypoints)`` scores: the per-cell MLP on rows."""
         first, last = self.cell[0], self.cell[2]
-        h = F.leaky_relu(F.linear(x.flatten(2).transpose(1, 2), first.weight.flatten(1), first.bias))
-        return F.linear(h, last.weight.flatten(1), last.bias).transpose(1, 2)
+        h = F.leaky_relu(F.linear(colours, first.weight.flatten(1), first.bias))
+        return F.linear(h, last.weight.flatten(1), last.bias)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.matmul:
+            x = obs if self.is_prepared(obs) else self.prepare(obs)
+            palette, inverse = distinct_rows(x.flatten(2).transpose(1, 2).reshape(-1, x.shape[1]))
+            if palette.shape[0] <= self.grid * self.grid:
+                inverse = inverse.view(x.shape[0], -1)
+                return grouped_keypoints(self.cell_scores(palette), inverse, self.grid_x, self.grid_y)
+            obs = x
         p = self.cell_logits(obs).softmax(-1)
         return torch.cat([p @ self.grid_x, p @ self.grid_y], dim=1)
