@@ -50,23 +50,23 @@ def test_bad_sizes_raise():
         CellKeypointEncoder(keypoints=0)
 
 
-def _frames(game: int, n: int) -> torch.Tensor:
+def _frames(game: int, n: int, action_type: str = "discrete") -> torch.Tensor:
     from visgail.env.datasets import generate_dataset
 
-    demos = generate_dataset(game, 4, obs_type="image", action_type="discrete", seed=0)
+    demos = generate_dataset(game, 4, obs_type="image", action_type=action_type, seed=0)
     return torch.from_numpy(demos.observations[:n])
 
 
-@pytest.mark.parametrize("game", [1, 2])
-def test_fast_mode_computes_the_same_function_and_gradients(game):
+@pytest.mark.parametrize("game, action_type", [(1, "discrete"), (2, "discrete"), (1, "continuous")])
+def test_fast_mode_computes_the_same_function_and_gradients(game, action_type):
     """``matmul=True`` (matrix-product pooling, colour-grouped soft-argmax) against the
     plain 1x1-convolution encoder with the same weights, on real frames (few distinct cell
     colours: the grouped path) and on noise (every cell distinct: the dense fallback)."""
     torch.manual_seed(0)
     fast, plain = CellKeypointEncoder(matmul=True), CellKeypointEncoder()
     plain.load_state_dict(fast.state_dict())
-    noise = torch.randint(0, 256, (6, 53, 53, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(1))
-    for x in (_frames(game, 150), noise):
+    noise = torch.randint(0, 256, (12, 53, 53, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(1))
+    for x in (_frames(game, 150, action_type), noise):
         assert torch.allclose(fast.prepare(x), plain.prepare(x), atol=1e-6)
         out_fast, out_plain = fast(x), plain(x)
         assert torch.allclose(out_fast, out_plain, atol=1e-6)

@@ -54,6 +54,12 @@ def map_features(
     return torch.cat(per_map, dim=2), logits.logsumexp(-1)
 
 
+GROUPED_COLOURS_PER_CELL = 8
+"""``forward`` (``matmul`` mode) groups by colour while a batch holds at most this many
+distinct cell colours per cell of a frame: its ``(B, U)`` tables then stay within a few
+times the plain path's ``(B, cells, hidden)`` tensors. Game 1's discrete frames hold 40-90
+distinct colours in a minibatch of 256; continuous ones, where the agent sits between
+cells, about 180 (measured: 3x faster grouped than plain there)."""
 PREPARE_CHUNK = 64
 """Frames ``prepare`` pools at a time (``matmul`` mode): a chunk's float copy fits in cache."""
 
@@ -152,8 +158,8 @@ class CellKeypointEncoder(nn.Module):
         self.matmul = bool(matmul)
         # matmul: the same function and weights, computed faster (last bits may round
         # differently): the per-cell MLP as matrix products over the cells, and ``forward``
-        # by colour groups (``grouped_keypoints``) when a batch holds fewer distinct cell
-        # colours than a frame has cells. Off by default: notebook 06's committed results
+        # by colour groups (``grouped_keypoints``) when a batch holds few distinct cell
+        # colours (``GROUPED_COLOURS_PER_CELL``). Off by default: notebook 06's committed results
         # were computed with the 1x1 convolutions; GAIL's encoder="keypoints" turns it on.
         self.out_dim = 2 * keypoints
 
@@ -195,7 +201,7 @@ class CellKeypointEncoder(nn.Module):
         if self.matmul:
             x = obs if self.is_prepared(obs) else self.prepare(obs)
             palette, inverse = distinct_rows(x.flatten(2).transpose(1, 2).reshape(-1, x.shape[1]))
-            if palette.shape[0] <= self.grid * self.grid:
+            if palette.shape[0] <= GROUPED_COLOURS_PER_CELL * self.grid * self.grid:
                 inverse = inverse.view(x.shape[0], -1)
                 return grouped_keypoints(self.cell_scores(palette), inverse, self.grid_x, self.grid_y)
             obs = x
