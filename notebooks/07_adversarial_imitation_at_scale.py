@@ -145,15 +145,18 @@ def row(run):
 # %% [markdown]
 # ## Which runs get 5 seeds
 #
-# One iteration (2,048 policy steps) costs 0.9 to 2.4 s on one core of the machines this
+# One iteration (2,048 policy steps) costs 0.58 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
-# records them). A 1M-step run therefore costs 8 to 20 core-minutes, and the 45-minute budget
-# on two cores holds 4 to 11 of them: not the 18 runs below. Every run is 401,408 steps
-# instead. The curves say what that costs (committed run): the discrete 5-seed curves are flat
-# from the first point (57,344 steps), the continuous ones still fall at the end (9.0 steps to
-# the goal at 57,344, 5.9 at 401,408, seed means on 100 layouts); the positive-reward collapses
-# show at the first curve point; the from-scratch run is still improving at its end, and DAC's
-# absorbing run swings throughout.
+# records them), and a 401,408-step run from a BC start, its evaluations included, 128-145
+# CPU-s on the fastest. At 1M steps the 18 runs below, the many-hot yardstick (about 15
+# core-minutes at 401,408 steps) and the recurrent BC agent would take over an hour on two
+# cores, not 45 minutes. Every run is 401,408 steps instead (`budget="paper"`: 1,003,520).
+# The curves say what that costs (committed run): the discrete 5-seed curves are flat from
+# the first point (57,344 steps: 6.5-7.0 steps to the goal, 100% success, seed means on 100
+# layouts); the continuous ones fall until 344,064 steps and then level off (9.0 steps at
+# 57,344, 5.2 at 344,064, 5.4 at 401,408); the positive-reward collapses show at the first
+# curve point; the from-scratch run is still improving at its end, and DAC's absorbing run
+# swings throughout.
 #
 # **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
 # measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the
@@ -310,7 +313,8 @@ plt.show()
 # by both the discriminator's loss and the policy's.
 
 # %%
-COMPARISONS = {
+COMPARISONS = {  # the longest run first, so that the two workers finish together
+    "log D, many-hot MLP": job("log_d", seed, obs="manyhot"),
     "InfoGAIL reward (WGAN, 2 + 0.1 f)": job("infogail", seed),
     "-log(1 - D)": job("neg_log_1m_d", seed),
     "log D + absorbing (DAC)": job("absorbing", seed),
@@ -318,7 +322,6 @@ COMPARISONS = {
     "log D, shared encoder (Fig. 2)": job("log_d+shared", seed),
     "log D from scratch": job("log_d", seed, start="scratch"),
     "log D, TRPO": job("log_d", seed, optimizer="trpo"),
-    "log D, many-hot MLP": job("log_d", seed, obs="manyhot"),
 }
 comparison_runs = dict(zip(COMPARISONS, sweep("comparisons", list(COMPARISONS.values()))))
 comparison_runs = {
