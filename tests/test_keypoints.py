@@ -106,3 +106,13 @@ def test_grouped_keypoints_survive_an_underflowing_frame():
     got.sum().backward()
     want.sum().backward()
     assert torch.isfinite(scores.grad).all() and torch.allclose(scores.grad, dense.grad, atol=1e-6)
+
+
+def test_fast_pooling_matches_adaptive_pooling_on_frames_of_any_shape():
+    """The matrix-product pooling uses each axis's own bins (53 and 61 are not multiples of 10)."""
+    fast, plain = CellKeypointEncoder(matmul=True), CellKeypointEncoder()
+    for shape in [(3, 53, 53, 3), (70, 40, 61, 3)]:  # 70 frames: more than one chunk
+        x = torch.randint(0, 256, shape, dtype=torch.uint8, generator=torch.Generator().manual_seed(2))
+        got = fast.prepare(x)
+        assert got.shape == (shape[0], 3, 10, 10) and got.dtype == torch.float32
+        assert torch.allclose(got, plain.prepare(x), atol=1e-6)

@@ -171,11 +171,11 @@ class CellKeypointEncoder(nn.Module):
         if self.matmul:  # pool first (a linear map: two small products), then normalise
             if obs.shape[0] > PREPARE_CHUNK:  # chunks that stay in cache: 3x faster here
                 return torch.cat([self.prepare(obs[a : a + PREPARE_CHUNK]) for a in range(0, len(obs), PREPARE_CHUNK)])
-            weights = pool_matrix(obs.shape[1], self.grid).to(obs.device)
             b, h, w, c = obs.shape
+            down, across = pool_matrix(h, self.grid).to(obs.device), pool_matrix(w, self.grid).to(obs.device)
             with torch.autocast(obs.device.type, enabled=False):  # float32 like the pooling it replaces
-                rows = torch.matmul(weights, obs.float().view(b, h, w * c))  # (B, grid, W * C)
-                cells = torch.matmul(rows.view(b, self.grid, w, c).permute(0, 3, 1, 2), weights.T)
+                rows = torch.matmul(down, obs.float().view(b, h, w * c))  # (B, grid, W * C)
+                cells = torch.matmul(rows.view(b, self.grid, w, c).permute(0, 3, 1, 2), across.T)
             return (cells - 128.0) / 128.0
         x = (obs.float() - 128.0) / 128.0
         return self.pool(x.permute(0, 3, 1, 2))
