@@ -41,8 +41,12 @@ $(STAMP): requirements.txt
 	$(VENV)/bin/pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
+# The tests on TEST_WORKERS processes (pytest-xdist), each test file on one of them (its
+# module fixtures, such as a notebook's quick run, then run once); the slowest files start
+# first (tests/conftest.py). `make test TEST_WORKERS=1` runs them in this process.
+TEST_WORKERS ?= 2
 test: $(STAMP) lint
-	$(PY) -m pytest
+	$(PY) -m pytest $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 
 # ruff's lint rules and formatting (configured in pyproject.toml) on the whole tree
 lint: $(STAMP)

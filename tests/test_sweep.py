@@ -81,3 +81,81 @@ def test_a_failing_job_raises_and_keeps_the_finished_ones(tmp_path):
 def test_bad_worker_count_is_refused(workers):
     with pytest.raises(ValueError, match="workers must be a positive integer"):
         run_sweep(noisy_mean, JOBS, cache_dir=None, workers=workers, progress=False)
+
+
+def test_results_of_other_code_are_not_read(tmp_path, monkeypatch):
+    """The cache key covers the library's source: after an edit (here a different
+    ``code_version``) every job is recomputed; back on the old code the old files are read."""
+    import visgail.studies.sweep as sweep
+
+    first = run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False)
+    stored = json.loads((tmp_path / f"{job_key(noisy_mean, JOBS[0])}.json").read_text())
+    assert stored["code"] == sweep.code_version()
+    monkeypatch.setattr(sweep, "code_version", lambda: "0123456789abcdef")
+    CALLS.clear()
+    assert run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False) == first
+    assert sorted(CALLS) == [1, 3] and len(list(tmp_path.glob("noisy_mean-*.json"))) == 4
+    monkeypatch.undo()
+    CALLS.clear()
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=tmp_path, workers=1, progress=False)
+    assert CALLS == []
+
+
+def test_code_version_follows_the_source_but_not_the_plots(tmp_path):
+    from pathlib import Path
+
+    import visgail
+    from visgail.studies.sweep import code_version
+
+    (tmp_path / "learn").mkdir()
+    (tmp_path / "plots").mkdir()
+    (tmp_path / "learn" / "a.py").write_text("X = 1\n")
+    (tmp_path / "plots" / "p.py").write_text("COLOUR = 'red'\n")
+    (tmp_path / "notes.txt").write_text("not source")
+    before = code_version(str(tmp_path))
+    (tmp_path / "plots" / "p.py").write_text("COLOUR = 'blue'\n")
+    (tmp_path / "notes.txt").write_text("still not source")
+    assert code_version.__wrapped__(str(tmp_path)) == before
+    (tmp_path / "learn" / "a.py").write_text("X = 2\n")
+    assert code_version.__wrapped__(str(tmp_path)) != before
+    assert code_version() == code_version.__wrapped__(Path(visgail.__file__).parent)
+    assert len(before) == 16 and int(before, 16) >= 0
+
+
+def test_the_worker_pool_is_kept_between_sweeps_and_dropped_after_a_failure(tmp_path):
+    import visgail.studies.sweep as sweep
+
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=None, workers=2, progress=False)
+    pool = sweep._POOLS[2]
+    run_sweep(noisy_mean, JOBS[2:], cache_dir=None, workers=2, progress=False)
+    assert sweep._POOLS[2] is pool
+    with pytest.raises(RuntimeError, match="seed 2 fails"):
+        run_sweep(failing, [{"seed": s} for s in range(4)], cache_dir=tmp_path, workers=2, progress=False)
+    assert 2 not in sweep._POOLS
+    assert run_sweep(noisy_mean, JOBS, cache_dir=None, workers=2, progress=False) == run_sweep(
+        noisy_mean, JOBS, cache_dir=None, workers=1, progress=False
+    )
+    assert sweep._POOLS[2] is not pool
+
+
+def test_idle_workers_leave_quietly_on_an_interrupt_and_the_next_sweep_gets_fresh_ones(capfd):
+    """Jupyter signals a kernel's whole process group on an interrupt or a shutdown: the
+    kept, idle workers exit without a traceback, and the next sweep still gives every result."""
+    import os
+    import signal
+    import time
+
+    import visgail.studies.sweep as sweep
+
+    expected = run_sweep(noisy_mean, JOBS, cache_dir=None, workers=1, progress=False)
+    run_sweep(noisy_mean, JOBS[:2], cache_dir=None, workers=2, progress=False)
+    pool = sweep._POOLS[2]
+    pids = list(pool._processes)
+    for pid in pids:
+        os.kill(pid, signal.SIGINT)
+    deadline = time.monotonic() + 30
+    while any(p.is_alive() for p in pool._processes.values()) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert run_sweep(noisy_mean, JOBS, cache_dir=None, workers=2, progress=False) == expected
+    assert sweep._POOLS[2] is not pool and not set(sweep._POOLS[2]._processes) & set(pids)
+    assert "Traceback" not in capfd.readouterr().err

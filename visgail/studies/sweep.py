@@ -5,14 +5,20 @@ returns the results in the order of ``jobs``. It exists so that the experiment n
 can run their >= 5 seeds per variant on both cores and survive interruption:
 
 - each job runs in a worker process (``spawn`` start method: no torch state is forked)
-  with one torch thread, so ``workers`` jobs use ``workers`` cores;
+  with one torch thread, so ``workers`` jobs use ``workers`` cores; the workers stay up
+  for the process's next sweep;
 - a job's result depends only on its arguments (every random stream is seeded from
   them), so which worker runs it, and in which order, changes nothing;
 - every finished job's result is written at once, atomically, to
   ``cache_dir/<fn name>-<hash of the arguments>.json``; a rerun (after a crash, a
   KeyboardInterrupt, or a changed later cell) reads finished jobs back instead of
   recomputing them. Delete the folder to recompute. The file also stores the function
-  name and the arguments, and a file whose stored arguments differ is recomputed.
+  name and the arguments, and a file whose stored arguments differ is recomputed;
+- the hash also covers ``code_version()``, a digest of the library's source, so a rerun
+  after an edit of ``visgail`` recomputes every job (and a notebook that derives a
+  checkpoint folder from ``job_key`` starts a fresh one) instead of reading results the
+  old code made. Results made by older code stay on disk, unread: delete ``runs/`` to
+  reclaim the space.
 
 ``fn`` must be importable by its module path (a library function, not a notebook
 lambda), take JSON-serialisable keyword arguments and return a JSON-serialisable dict.
@@ -20,11 +26,14 @@ lambda), take JSON-serialisable keyword arguments and return a JSON-serialisable
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
+import signal
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -36,12 +45,31 @@ from visgail.studies.ray_executor import ray_map, resolve_address
 
 FORMAT = "visgail-sweep-result"
 EXECUTORS: tuple[str, ...] = ("local", "ray")
+FIGURE_ONLY: tuple[str, ...] = ("plots",)
+"""Sub-packages of ``visgail`` that draw figures and compute no result: ``code_version``
+leaves them out, so that restyling a plot does not recompute hours of runs."""
+
+
+@functools.cache
+def code_version(root: str | Path | None = None) -> str:
+    """16 hex digits of SHA-256 over the library's source: every ``*.py`` under ``root``
+    (default: the installed ``visgail`` package) except ``FIGURE_ONLY``, by relative
+    path and content. Any edit of a file a result can depend on changes it."""
+    base = Path(root) if root is not None else Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(base.rglob("*.py")):
+        rel = path.relative_to(base)
+        if rel.parts[0] in FIGURE_ONLY:
+            continue
+        digest.update(rel.as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return digest.hexdigest()[:16]
 
 
 def job_key(fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> str:
-    """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)`` (and of
-    ``context``, when given: see ``run_sweep``)."""
-    key = {"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job} | ({} if context is None else {"context": context})
+    """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)`` under this
+    ``code_version()`` (and of ``context``, when given: see ``run_sweep``)."""
+    key = {"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "code": code_version()}
+    key |= {} if context is None else {"context": context}
     text = json.dumps(key, sort_keys=True)
     return f"{fn.__name__}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
 
@@ -57,26 +85,88 @@ def _read(path: Path, fn: Callable, job: dict[str, Any], context: dict[str, Any]
         and data.get("fn") == f"{fn.__module__}.{fn.__qualname__}"
         and data.get("job") == json.loads(json.dumps(job))
         and data.get("context") == json.loads(json.dumps(context))
+        and data.get("code") == code_version()
     )
     return data["result"] if ok else None
 
 
 def _serialise(fn: Callable, job: dict[str, Any], result: dict, context: dict[str, Any] | None = None) -> str:
     payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result}
+    payload["code"] = code_version()
     if context is not None:
         payload["context"] = context
     return json.dumps(payload, sort_keys=True, allow_nan=False)
 
 
+_BUSY = False
+"""In a worker: whether it is running a job (``_call``)."""
+
+
+def _on_interrupt(signum: int, frame: Any) -> None:
+    # Jupyter interrupts (and shuts down) a kernel by signalling its process group, workers
+    # included: a busy worker stops its job as before, an idle one (kept between sweeps)
+    # leaves quietly instead of printing a KeyboardInterrupt traceback
+    if _BUSY:
+        raise KeyboardInterrupt
+    os._exit(130)
+
+
 def _init_worker() -> None:
     os.environ["OMP_NUM_THREADS"] = "1"
+    signal.signal(signal.SIGINT, _on_interrupt)
     import torch
 
     torch.set_num_threads(1)
 
 
 def _call(fn: Callable, job: dict[str, Any]) -> dict:
-    return fn(**job)
+    global _BUSY
+    _BUSY = True
+    try:
+        return fn(**job)
+    finally:
+        _BUSY = False
+
+
+_POOLS: dict[int, ProcessPoolExecutor] = {}
+
+
+def _pool(workers: int) -> ProcessPoolExecutor:
+    """This process's pool of ``workers`` spawned workers, started by the first sweep that
+    needs it and kept for the next (each worker's start, importing torch, takes seconds;
+    a notebook runs several sweeps)."""
+    if workers not in _POOLS or getattr(_POOLS[workers], "_broken", False):
+        _POOLS[workers] = ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker)
+    return _POOLS[workers]
+
+
+def _drop_pool(workers: int) -> None:
+    """Stop the kept pool (after a failure or an interrupt): the next sweep starts afresh."""
+    pool = _POOLS.pop(workers, None)
+    if pool is not None:
+        pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _run_on_pool(fn: Callable, jobs: list[dict[str, Any]], todo: list[int], workers: int, done: Callable) -> None:
+    """Run ``jobs[i]`` for ``i`` in ``todo`` on the kept pool, ``done(i, result)`` as each
+    finishes. A pool whose idle workers were stopped (an interrupt between two sweeps)
+    breaks: the jobs not yet done then run once more on a fresh pool."""
+    left = list(todo)
+    for attempt in range(2):
+        pool = _pool(workers)
+        try:
+            futures = {pool.submit(_call, fn, jobs[i]): i for i in left}
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+                left.remove(futures[future])
+            return
+        except BrokenProcessPool:
+            _drop_pool(workers)
+            if attempt == 1:
+                raise
+        except BaseException:
+            _drop_pool(workers)  # finished jobs are cached already
+            raise
 
 
 def run_sweep(
@@ -142,17 +232,7 @@ def run_sweep(
             for i in todo:
                 done(i, fn(**jobs[i]))
         else:
-            pool = ProcessPoolExecutor(
-                min(workers, len(todo)), mp_context=get_context("spawn"), initializer=_init_worker
-            )
-            try:
-                futures = {pool.submit(_call, fn, jobs[i]): i for i in todo}
-                for future in as_completed(futures):
-                    done(futures[future], future.result())
-            except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)  # finished jobs are cached already
-                raise
-            pool.shutdown()
+            _run_on_pool(fn, jobs, todo, workers, done)
     finally:
         bar.close()
     return [r for r in results if r is not None]  # every job is done here
