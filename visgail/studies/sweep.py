@@ -54,7 +54,9 @@ leaves them out, so that restyling a plot does not recompute hours of runs."""
 def code_version(root: str | Path | None = None) -> str:
     """16 hex digits of SHA-256 over the library's source: every ``*.py`` under ``root``
     (default: the installed ``visgail`` package) except ``FIGURE_ONLY``, by relative
-    path and content. Any edit of a file a result can depend on changes it."""
+    path and content. Any edit of a file a result can depend on changes it. Computed once
+    per process, as the modules are imported once: restart a notebook's kernel after
+    editing the library, so that it and its sweep workers load the new code."""
     base = Path(root) if root is not None else Path(__file__).resolve().parents[1]
     digest = hashlib.sha256()
     for path in sorted(base.rglob("*.py")):
