@@ -1,18 +1,22 @@
 """Notebook 04 (Section 4.2: BC, InfoGAIL from BC, quiver plots, generalisation numbers).
 
-The notebook runs once per session in quick mode into a temporary ``output_dir``
+The notebook runs once per test run in quick mode into a temporary ``output_dir``
 (``quick_04``, shared with tests/test_notebook_05.py, which evaluates the models it
-saves); the committed full-run figures and results must stay untouched. It runs with
-``budget="paper"``: quick mode keeps the tests' sizes, and the outputs go into the
-``paper/`` subfolders (``visgail.budgets``), which 05 must then read.
+saves, also from another pytest-xdist worker); the committed full-run figures and
+results must stay untouched. It runs with ``budget="paper"``: quick mode keeps the
+tests' sizes, and the outputs go into the ``paper/`` subfolders (``visgail.budgets``),
+which 05 must then read.
 """
 
 from __future__ import annotations
 
 import json
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
+from filelock import FileLock
 from notebook_runner import run_notebook
 from PIL import Image
 
@@ -35,11 +39,26 @@ def committed_outputs():
 
 
 def quick_04(tmp_path_factory):
-    """Run notebook 04 in quick mode once per session; returns ``(nb, out, before)``."""
+    """Run notebook 04 in quick mode once per test run; returns ``(nb, out, before)``.
+
+    Under pytest-xdist the workers share it: the first to ask runs it into a folder of the
+    run's common base directory, under a file lock, and records ``before``; the others
+    wait for the lock and read that folder (``nb`` is then None: no test reads it)."""
     if "04" not in _RUNS:
-        out = tmp_path_factory.mktemp("nb04")
-        before = committed_outputs()
-        nb = run_notebook(NAME, {"quick": True, "seed": 0, "output_dir": str(out), "budget": "paper"}, timeout=180)
+        root = tmp_path_factory.getbasetemp()
+        if os.environ.get("PYTEST_XDIST_WORKER"):
+            root = root.parent  # this run's folder, above each worker's own
+        out, record = root / "nb04-quick", root / "nb04-quick-before.json"
+        with FileLock(str(root / "nb04-quick.lock")):
+            if record.is_file():
+                nb = None
+                before = {Path(k): v if v is None else tuple(v) for k, v in json.loads(record.read_text()).items()}
+            else:
+                before = committed_outputs()
+                out.mkdir(exist_ok=True)
+                params = {"quick": True, "seed": 0, "output_dir": str(out), "budget": "paper"}
+                nb = run_notebook(NAME, params, timeout=180)
+                record.write_text(json.dumps({str(k): v for k, v in before.items()}))
         _RUNS["04"] = (nb, out, before)
     return _RUNS["04"]
 
