@@ -159,3 +159,25 @@ def test_idle_workers_leave_quietly_on_an_interrupt_and_the_next_sweep_gets_fres
     assert run_sweep(noisy_mean, JOBS, cache_dir=None, workers=2, progress=False) == expected
     assert sweep._POOLS[2] is not pool and not set(sweep._POOLS[2]._processes) & set(pids)
     assert "Traceback" not in capfd.readouterr().err
+
+
+def test_no_module_outside_the_plots_imports_them():
+    """``code_version`` leaves ``visgail/plots`` out: that is sound only while no module
+    a result can come from imports it."""
+    import ast
+    from pathlib import Path
+
+    import visgail
+
+    root = Path(visgail.__file__).parent
+    offenders = []
+    for path in root.rglob("*.py"):
+        if path.relative_to(root).parts[0] == "plots":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = [a.name for a in node.names] if isinstance(node, ast.Import) else []
+            if isinstance(node, ast.ImportFrom) and node.module:
+                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
+            if any(n == "visgail.plots" or n.startswith("visgail.plots.") for n in names):
+                offenders.append(str(path.relative_to(root)))
+    assert not offenders

@@ -93,8 +93,8 @@ def _read(path: Path, fn: Callable, job: dict[str, Any], context: dict[str, Any]
 
 
 def _serialise(fn: Callable, job: dict[str, Any], result: dict, context: dict[str, Any] | None = None) -> str:
-    payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result}
-    payload["code"] = code_version()
+    payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result,
+               "code": code_version()}  # fmt: skip
     if context is not None:
         payload["context"] = context
     return json.dumps(payload, sort_keys=True, allow_nan=False)
@@ -137,7 +137,7 @@ def _pool(workers: int) -> ProcessPoolExecutor:
     """This process's pool of ``workers`` spawned workers, started by the first sweep that
     needs it and kept for the next (each worker's start, importing torch, takes seconds;
     a notebook runs several sweeps)."""
-    if workers not in _POOLS or getattr(_POOLS[workers], "_broken", False):
+    if workers not in _POOLS:  # a broken one was dropped by _run_on_pool
         _POOLS[workers] = ProcessPoolExecutor(workers, mp_context=get_context("spawn"), initializer=_init_worker)
     return _POOLS[workers]
 
@@ -152,7 +152,8 @@ def _drop_pool(workers: int) -> None:
 def _run_on_pool(fn: Callable, jobs: list[dict[str, Any]], todo: list[int], workers: int, done: Callable) -> None:
     """Run ``jobs[i]`` for ``i`` in ``todo`` on the kept pool, ``done(i, result)`` as each
     finishes. A pool whose idle workers were stopped (an interrupt between two sweeps)
-    breaks: the jobs not yet done then run once more on a fresh pool."""
+    breaks (its next submit, or a job's result, raises ``BrokenProcessPool``): the jobs not
+    yet done then run once more on a fresh pool."""
     left = list(todo)
     for attempt in range(2):
         pool = _pool(workers)
