@@ -16,10 +16,14 @@ from visgail.studies.recurrent_bc import run_recurrent_bc
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 
-SMALL = replace(BUDGETS["quick"], n_demos=30, n_eval=40, recurrent_bc=MissionBCConfig(epochs=8, batch_episodes=1))
-"""30 demonstrations (240 episodes with their images), 8 epochs of one episode a step
-(1,920 Adam steps, about 20 s on one core). The full budget's 100 demonstrations and 80
-epochs are notebook 07's."""
+SMALL = replace(BUDGETS["quick"], n_demos=30, n_eval=40, recurrent_bc=MissionBCConfig(epochs=20, batch_episodes=1))
+"""30 demonstrations (240 episodes with their images), 20 epochs of one episode a step
+(4,800 Adam steps, about 45 s on one core). The full budget's 100 demonstrations and 80
+epochs are notebook 07's. The loss first sits near ln 4 = 1.39 and then near 1.05 for a
+seed-dependent number of steps: measured on a Xeon with AMX (2026-12-17), 8 epochs left
+seeds 0 and 1 on that plateau (160 and 123 steps against the random policy's 166), 16
+epochs let seed 1 leave it only at epoch 14, and 20 epochs brought seeds 0-4 to 100%
+success at 6.4-6.6 steps. Fewer epochs made the test depend on the CPU's float rounding."""
 
 
 def test_it_learns_game_1_without_expert_queries_and_reproduces_from_its_seed(tmp_path):
@@ -29,9 +33,9 @@ def test_it_learns_game_1_without_expert_queries_and_reproduces_from_its_seed(tm
     assert r["final"]["n"] == r["expert"]["n"] == SMALL.n_eval
     assert r["ratio"] == pytest.approx(r["final"]["mean"] / r["expert"]["mean"])
     losses = [h["train_loss"] for h in r["history"]]
-    assert len(losses) == 8 and losses[-1] < losses[0] - 0.3  # the loss falls (from ln 4 = 1.39)
-    # it needs fewer steps than the uniform random policy on the same layouts (measured:
-    # 92 against 166, 75% success against 65%)
+    assert len(losses) == 20 and losses[-1] < losses[0] - 0.3  # the loss falls (from ln 4 = 1.39)
+    # it needs fewer steps than the uniform random policy on the same layouts (measured on
+    # the Xeon with AMX: 6.4 against 166, 100% success against 65%)
     random = evaluate(random_policy("discrete", seed=0), 1, SMALL.n_eval, action_type="discrete", seed=EVAL_SEED)
     assert r["final"]["mean"] < 0.75 * random.mean and r["final"]["success_rate"] >= random.success_rate
 
