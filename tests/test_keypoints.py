@@ -93,7 +93,7 @@ def test_distinct_rows_is_exact_and_falls_back_on_nan():
 def test_grouped_keypoints_survive_an_underflowing_frame():
     """Frame 1's colours all score 200 below frame 2's best colour: the palette-wide shift
     underflows its sum, and the frame is redone with its own shift, as softmax would be."""
-    from visgail.learn.keypoints import grouped_keypoints
+    from visgail.learn.keypoints import colour_tables, grouped_keypoints
 
     enc = CellKeypointEncoder(keypoints=1, grid=2)
     inverse = torch.tensor([[0, 1, 1, 0], [1, 1, 1, 1], [2, 0, 1, 1]])
@@ -101,7 +101,7 @@ def test_grouped_keypoints_survive_an_underflowing_frame():
     dense = scores.detach().clone().requires_grad_(True)
     p = dense[inverse].squeeze(-1).softmax(-1)
     want = torch.stack([p @ enc.grid_x, p @ enc.grid_y], dim=1)
-    got = grouped_keypoints(scores, inverse, enc.grid_x, enc.grid_y)
+    got = grouped_keypoints(scores, colour_tables(inverse, 3, enc.grid_x, enc.grid_y))
     assert torch.allclose(got, want, atol=1e-6)
     got.sum().backward()
     want.sum().backward()
@@ -116,3 +116,35 @@ def test_fast_pooling_matches_adaptive_pooling_on_frames_of_any_shape():
         got = fast.prepare(x)
         assert got.shape == (shape[0], 3, 10, 10) and got.dtype == torch.float32
         assert torch.allclose(got, plain.prepare(x), atol=1e-6)
+
+
+def test_colour_groups_of_a_batch_serve_its_minibatches_and_every_keypoint_net():
+    """``group_frames`` finds a batch's colours once: a minibatch of the groups gives the
+    plain encoder's keypoints and gradients on those frames, for the policy and the value
+    net alike; a net of another kind, or noise with too many colours, gets the frames back."""
+    from visgail.learn.keypoints import ColourGroups, group_frames
+    from visgail.learn.nets import FlatEncoder, Policy, ValueNet
+
+    torch.manual_seed(0)
+    policy = Policy(CellKeypointEncoder(matmul=True), discrete=True)
+    value = ValueNet(CellKeypointEncoder(matmul=True))
+    plain = CellKeypointEncoder()
+    plain.load_state_dict(policy.encoder.state_dict())
+    x = torch.cat([_frames(1, 150), _frames(2, 150)])  # 122 frames of two games
+    groups = group_frames(x, policy, value)
+    assert isinstance(groups, ColourGroups) and len(groups) == groups.shape[0] == len(x) == 122
+    idx = torch.randperm(len(x), generator=torch.Generator().manual_seed(0))[:40]
+    sub = groups[idx]
+    assert torch.equal(sub.palette, groups.palette) and len(sub) == 40
+    out, want = policy.encoder(sub), plain(x[idx])
+    assert torch.allclose(out, want, atol=1e-6)
+    (out**2).sum().backward()
+    (want**2).sum().backward()
+    for (name, a), (_, b) in zip(policy.encoder.named_parameters(), plain.named_parameters(), strict=True):
+        assert torch.allclose(a.grad, b.grad, atol=1e-6), name
+    assert torch.allclose(value(sub), value(x[idx]), atol=1e-6)
+    assert group_frames(x, policy, ValueNet(FlatEncoder(4))) is x  # not every net reads keypoints
+    noise = torch.randint(0, 256, (12, 53, 53, 3), dtype=torch.uint8, generator=torch.Generator().manual_seed(1))
+    assert group_frames(noise, policy, value) is noise  # 1,200 distinct colours: the dense path
+    with pytest.raises(ValueError, match="a 10x10 grid, this encoder.s is 5x5"):
+        CellKeypointEncoder(grid=5, matmul=True)(groups)

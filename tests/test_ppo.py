@@ -64,8 +64,15 @@ def _cartpole_nets():
     return Policy(FlatEncoder(4), discrete=True, act_dim=2), ValueNet(FlatEncoder(4))
 
 
-def test_ppo_step_improves_the_surrogate_and_checks_shapes():
+@pytest.mark.parametrize("shared", [False, True])
+def test_ppo_step_improves_the_surrogate_and_checks_shapes(shared):
+    """Separate nets take one backward pass for both losses; a value net that shares the
+    policy's encoder is stepped after the policy, on the moved encoder."""
     policy, value = _cartpole_nets()
+    if shared:
+        encoder = torch.nn.Linear(4, 8)
+        encoder.out_dim = 8
+        policy, value = Policy(encoder, discrete=True, act_dim=2), ValueNet(encoder)
     gen = torch.Generator().manual_seed(0)
     obs = torch.randn(256, 4, generator=gen)
     actions = torch.randint(0, 2, (256,), generator=gen)

@@ -22,6 +22,7 @@ priors the task has:
 from __future__ import annotations
 
 import functools
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
@@ -101,13 +102,27 @@ def distinct_rows(rows: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     return rows[first], inverse
 
 
-def grouped_keypoints(
-    scores: torch.Tensor, inverse: torch.Tensor, grid_x: torch.Tensor, grid_y: torch.Tensor
-) -> torch.Tensor:
+def colour_tables(inverse: torch.Tensor, colours: int, grid_x: torch.Tensor, grid_y: torch.Tensor) -> torch.Tensor:
+    """``(3, B, U)`` float32 per-frame tables of ``inverse`` ``(B, C)`` (each cell's colour,
+    in ``[0, colours)``) over the ``U = colours`` palette entries: the number of frame
+    ``b``'s cells of colour ``u``, and the sums of those cells' x and y centres
+    (``grid_x`` / ``grid_y`` ``(C,)``). Parameter-free: what ``grouped_keypoints`` reads."""
+    b = inverse.shape[0]
+    flat = (torch.arange(b, device=inverse.device)[:, None] * colours + inverse).flatten()
+    with torch.no_grad():
+        return torch.stack(
+            [
+                torch.bincount(flat, weights=w, minlength=b * colours).view(b, colours).float()
+                for w in (None, grid_x.repeat(b), grid_y.repeat(b))
+            ]
+        )
+
+
+def grouped_keypoints(scores: torch.Tensor, tables: torch.Tensor) -> torch.Tensor:
     """The soft-argmax keypoints of score maps whose cells take few distinct values:
-    ``scores`` ``(U, K)`` per distinct cell colour, ``inverse`` ``(B, C)`` each cell's
-    colour, ``grid_x`` / ``grid_y`` ``(C,)`` cell centres. Returns ``(B, 2K)``, equal to
-    ``softmax(scores[inverse]) @ grid`` (x then y) up to rounding.
+    ``scores`` ``(U, K)`` per palette colour, ``tables`` ``(3, B, U)`` (``colour_tables``).
+    Returns ``(B, 2K)``, equal to ``softmax(scores[inverse]) @ grid`` (x then y) up to
+    rounding.
 
     A softmax over cells groups by colour: with ``n[b, u]`` the number of frame ``b``'s
     cells of colour ``u`` and ``gx[b, u]`` the sum of their centres,
@@ -115,15 +130,8 @@ def grouped_keypoints(
     products, so the gradient reaches the ``U`` scores without a scatter over every cell
     (slow on two threads) and without ``(B, C, K)`` tensors. The exponent is shifted by
     each map's largest score over the palette; should a frame's sum underflow (its
-    colours all score about 87 below another frame's), that frame is recomputed with its
-    own shift, as the plain softmax would."""
-    b, u = inverse.shape[0], scores.shape[0]
-    flat = (torch.arange(b, device=inverse.device)[:, None] * u + inverse).flatten()
-    with torch.no_grad():
-        tables = [
-            torch.bincount(flat, weights=w, minlength=b * u).view(b, u).float()
-            for w in (None, grid_x.repeat(b), grid_y.repeat(b))
-        ]
+    colours all score about 87 below another palette colour), that frame is recomputed
+    with its own shift, as the plain softmax would."""
     scores = scores.float()
     e = (scores - scores.detach().amax(0)).exp()  # (U, K)
     counts, sum_x, sum_y = tables
@@ -139,6 +147,50 @@ def grouped_keypoints(
         fix = torch.cat([(sum_x[low, :, None] * el).sum(1) / zl, (sum_y[low, :, None] * el).sum(1) / zl], dim=1)
         out = out.index_put((low.nonzero().squeeze(1),), fix)
     return out
+
+
+@dataclass(frozen=True)
+class ColourGroups:
+    """A batch of ``B`` prepared frames held by cell colour, for a learner that reads the
+    same frames many times (PPO's epochs and minibatches): ``palette`` ``(U, 3)`` the
+    batch's distinct cell colours, ``tables`` ``(3, B, U)`` their ``colour_tables``, and
+    the ``grid`` they were counted on. Built once by ``CellKeypointEncoder.group``, so the
+    per-minibatch forward skips the search for distinct colours; indexing (``groups[idx]``)
+    selects frames and keeps the palette, ``len`` and ``shape[0]`` count frames, and every
+    ``CellKeypointEncoder`` of the same grid reads it (policy and value net alike)."""
+
+    palette: torch.Tensor
+    tables: torch.Tensor
+    grid: int
+
+    def __len__(self) -> int:
+        return self.tables.shape[1]
+
+    @property
+    def shape(self) -> torch.Size:
+        return torch.Size([len(self)])
+
+    @property
+    def device(self) -> torch.device:
+        return self.tables.device
+
+    def __getitem__(self, idx) -> ColourGroups:
+        return ColourGroups(self.palette, self.tables[:, idx], self.grid)
+
+
+def group_frames(obs: torch.Tensor, *nets: nn.Module) -> torch.Tensor | ColourGroups:
+    """``obs`` ``(B, ...)`` (raw or prepared frames) as ``ColourGroups`` when every net in
+    ``nets`` reads it through a ``matmul``-mode ``CellKeypointEncoder`` (its ``encoder``
+    attribute) of one grid and the batch holds few enough colours
+    (``GROUPED_COLOURS_PER_CELL``); otherwise ``obs`` unchanged. The nets compute the
+    same function either way, up to rounding."""
+    encoders = [getattr(net, "encoder", None) for net in nets]
+    if not encoders or not all(isinstance(e, CellKeypointEncoder) and e.matmul for e in encoders):
+        return obs
+    if len({e.grid for e in encoders}) != 1:
+        return obs
+    groups = encoders[0].group(obs)
+    return obs if groups is None else groups
 
 
 class CellKeypointEncoder(nn.Module):
@@ -197,13 +249,28 @@ class CellKeypointEncoder(nn.Module):
         h = F.leaky_relu(F.linear(colours, first.weight.flatten(1), first.bias))
         return F.linear(h, last.weight.flatten(1), last.bias)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+    def group(self, obs: torch.Tensor) -> ColourGroups | None:
+        """``obs`` (raw or prepared frames) as ``ColourGroups``, or None when the batch
+        holds more than ``GROUPED_COLOURS_PER_CELL`` distinct colours per cell."""
+        x = obs if self.is_prepared(obs) else self.prepare(obs)
+        palette, inverse = distinct_rows(x.flatten(2).transpose(1, 2).reshape(-1, x.shape[1]))
+        if palette.shape[0] > GROUPED_COLOURS_PER_CELL * self.grid * self.grid:
+            return None
+        tables = colour_tables(inverse.view(x.shape[0], -1), palette.shape[0], self.grid_x, self.grid_y)
+        return ColourGroups(palette, tables, self.grid)
+
+    def forward(self, obs: torch.Tensor | ColourGroups) -> torch.Tensor:
+        if isinstance(obs, ColourGroups):
+            if obs.grid != self.grid:
+                raise ValueError(
+                    f"ColourGroups counted on a {obs.grid}x{obs.grid} grid, this encoder's is {self.grid}x{self.grid}"
+                )
+            return grouped_keypoints(self.cell_scores(obs.palette), obs.tables)
         if self.matmul:
             x = obs if self.is_prepared(obs) else self.prepare(obs)
-            palette, inverse = distinct_rows(x.flatten(2).transpose(1, 2).reshape(-1, x.shape[1]))
-            if palette.shape[0] <= GROUPED_COLOURS_PER_CELL * self.grid * self.grid:
-                inverse = inverse.view(x.shape[0], -1)
-                return grouped_keypoints(self.cell_scores(palette), inverse, self.grid_x, self.grid_y)
+            groups = self.group(x)
+            if groups is not None:
+                return self(groups)
             obs = x
         p = self.cell_logits(obs).softmax(-1)
         return torch.cat([p @ self.grid_x, p @ self.grid_y], dim=1)

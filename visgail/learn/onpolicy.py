@@ -19,6 +19,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from torch import nn
 from tqdm.auto import trange
 
+from visgail.learn.keypoints import group_frames
 from visgail.learn.ppo import PPOConfig, ppo_optimizer, ppo_step
 from visgail.learn.rollout import RolloutBatch, batch_values, collect_rollout, start_rollout
 from visgail.learn.trpo import TRPOConfig, check_finite, gae, trpo_step, value_step
@@ -100,6 +101,7 @@ def update_from_batch(
     if isinstance(config, PPOConfig):
         if policy_optimizer is None:
             raise ValueError("a PPOConfig needs policy_optimizer (visgail.learn.ppo.ppo_optimizer(policy, config))")
+        obs = group_frames(obs, policy, value_net)  # keypoint encoders: colours found once, not per minibatch
         if old_log_probs is None:
             with torch.no_grad():
                 old_log_probs = policy.log_prob(obs, actions)
