@@ -31,6 +31,8 @@ SLOWEST_FIRST = (
     "test_ppo.py",
     "test_benchmarks.py",
     "test_notebook_08.py",
+    "test_recurrent_bc.py",
+    "test_cartpole.py",
     "test_sweep_ray.py",
     "test_bc.py",
     "test_notebook_04.py",

@@ -19,7 +19,7 @@ visited. ``run_coverage_variant(variant, seed)`` trains one of:
 and measures steps-to-goal with the agent spawned anywhere (``visgail.learn.evaluate``), the
 policy's mean-action field on one layout (``visgail.studies.action_field.action_field``) and the
 cosine with the expert on the cells the radius-3 demonstrations visit and never visit
-(``visgail.plots.policy.field_agreement``; the reference is the same radius-3 data for
+(``visgail.studies.action_field.field_agreement``; the reference is the same radius-3 data for
 every variant, so "unvisited" means the same cells throughout).
 
 Every variant gets the same BC compute, ``bc_samples`` frame-passes (epochs =
