@@ -20,8 +20,9 @@
 # expert-level agent also asked the expert for about 2,000 DAgger labels, which GAIL's setting
 # does not allow. Here every learner sees the paper's setting only: Game 1 on fully random
 # layouts (Goal0 anywhere, the agent anywhere), **100 expert demonstrations recorded once, and
-# no expert call after that**, trained for **401,408 policy env-steps** a run (196 iterations;
-# why not the 1,000,000 the issue asks for: below).
+# no expert call after that**. The headline runs (`log D` from a BC start, 5 seeds per action
+# type) train for **1,003,520 policy env-steps** (490 iterations: the issue's 1,000,000), every
+# comparison for 401,408 (196 iterations; why: below).
 #
 # What every run shares (`visgail.studies.adversarial.BASE`, beyond the paper where marked):
 #
@@ -93,21 +94,26 @@ figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
 run_root = runs_dir / NAME
 timing = {}
 B = BUDGETS[study]
-print(
-    f"budget {budget!r} (studies: {study!r}): {B.iterations} iterations x {B.num_envs * B.n_steps} steps = "
-    f"{B.iterations * B.num_envs * B.n_steps:,} policy env-steps a run; seeds {SEEDS}, {workers} worker(s)"
-)
+HEADLINE = "quick" if study == "quick" else "paper"  # the headline runs' budget: 1,003,520 steps
+H = BUDGETS[HEADLINE]
+for label, b in (("comparisons", B), ("headline", H)):
+    print(
+        f"{label}: {b.iterations} iterations x {b.num_envs * b.n_steps} steps = "
+        f"{b.iterations * b.num_envs * b.n_steps:,} policy env-steps a run"
+    )
+print(f"budget {budget!r} (studies: {study!r}, headline {HEADLINE!r}); seeds {SEEDS}, {workers} worker(s)")
 
 
-# the budget's values join every cache key and checkpoint folder: a changed budget recomputes
-CONTEXT = {"budget": dataclasses.asdict(B)}
+# the budgets' values join every cache key and checkpoint folder: a changed budget recomputes
+CONTEXT = {"budget": dataclasses.asdict(B), "headline": dataclasses.asdict(H)}
 
 
-def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="image"):
-    # one run_adversarial call, its checkpoint folder under this notebook's runs/
+def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="image", budget_name=None):
+    # one run_adversarial call (at the notebook's study budget unless budget_name says
+    # otherwise), its checkpoint folder under this notebook's runs/
     name = f"{variant}_{action_type}_{start}_{optimizer}_{obs}"
     args = dict(variant=variant, seed=s, action_type=action_type, start=start, optimizer=optimizer, obs=obs)
-    args["budget"] = study
+    args["budget"] = budget_name or study
     key = job_key(run_adversarial, args, CONTEXT)
     return args | {"run_dir": str(run_root / "runs" / study / name / f"seed{s}-{key[-12:]}")}
 
@@ -131,6 +137,7 @@ def row(run):
         "optimizer": run["optimizer"],
         "obs": run["obs"],
         "seed": run["seed"],
+        "env_steps": run["curve"][-1]["env_steps"],
         "ratio": run["ratio"],
         "success": run["final"]["success_rate"],
         "steps": run["final"]["mean"],
@@ -164,7 +171,7 @@ def row(run):
 # plateau, not to rank close variants.
 
 # %%
-headline_runs = sweep("headline", [job("log_d", s, a) for a in ACTION_TYPES for s in SEEDS])
+headline_runs = sweep("headline", [job("log_d", s, a, budget_name=HEADLINE) for a in ACTION_TYPES for s in SEEDS])
 headline_rows = [row(r) for r in headline_runs]
 print(
     pd.DataFrame(headline_rows).drop(columns=["variant", "start", "optimizer", "obs"]).round(3).to_string(index=False)
@@ -308,8 +315,8 @@ plt.show()
 # %% [markdown]
 # ## The reward forms, the shared encoder, from scratch, TRPO and the many-hot yardstick
 #
-# One seed each (seed 0), discrete moves, the same budget. The `log D` curve is the
-# headline's seed 0. `log_d+shared` is the paper's architecture (Fig. 2): one encoder, trained
+# One seed each (seed 0), discrete moves, 401,408 steps each. The `log D` curve is the
+# headline's seed 0, 1,003,520 steps long (its table row is at that budget, the others at 401,408). `log_d+shared` is the paper's architecture (Fig. 2): one encoder, trained
 # by both the discriminator's loss and the policy's.
 
 # %%
@@ -329,7 +336,7 @@ comparison_runs = {
 } | comparison_runs
 comparison_rows = [{"run": k} | row(r) for k, r in comparison_runs.items()]
 pd.DataFrame(comparison_rows)[
-    ["run", "ratio", "success", "steps", "expert_steps", "bc_ratio", "bc_success", "cpu_s"]
+    ["run", "env_steps", "ratio", "success", "steps", "expert_steps", "bc_ratio", "bc_success", "cpu_s"]
 ].round(3)
 
 # %%
@@ -466,7 +473,8 @@ results = {
     },
     "precision": "fp32",  # every run here at GAILConfig's default precision, or without autocast
     "seeds": SEEDS,
-    "env_steps_per_run": B.iterations * B.num_envs * B.n_steps,
+    "env_steps_per_run": B.iterations * B.num_envs * B.n_steps,  # the comparisons'
+    "headline_env_steps_per_run": H.iterations * H.num_envs * H.n_steps,
     "n_eval": B.n_eval,
     "target": target,
     "beats_bc_start": beats,
