@@ -152,18 +152,25 @@ def row(run):
 # %% [markdown]
 # ## Which runs get 5 seeds
 #
-# One iteration (2,048 policy steps) costs 0.58 to 2.4 s on one core of the machines this
+# One iteration (2,048 policy steps) costs 0.43 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
-# records them), and a 401,408-step run from a BC start, its evaluations included, 128-145
-# CPU-s on the fastest. At 1M steps the 18 runs below, the many-hot yardstick (about 15
-# core-minutes at 401,408 steps) and the recurrent BC agent would take over an hour on two
-# cores, not 45 minutes. Every run is 401,408 steps instead (`budget="paper"`: 1,003,520).
-# The curves say what that costs (committed run): the discrete 5-seed curves are flat from
-# the first point (57,344 steps: 6.5-7.0 steps to the goal, 100% success, seed means on 100
-# layouts); the continuous ones fall until 344,064 steps and then level off (9.0 steps at
-# 57,344, 5.2 at 344,064, 5.4 at 401,408); the positive-reward collapses show at the first
-# curve point; the from-scratch run is still improving at its end, and DAC's absorbing run
-# swings throughout.
+# records them). In the committed run (an Intel Xeon with AMX, 2026-12-17) a 1,003,520-step run
+# from a BC start, its evaluations included, took 242-295 CPU-s with discrete moves and 375-389
+# with continuous ones; 1M steps for all 18 runs, the many-hot yardstick (709 CPU-s at 401,408
+# steps) and the recurrent BC agent would take well over an hour on two cores. So the 10
+# headline runs, on which the targets are measured, get the 1,003,520 steps (490
+# iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408
+# (`budget="paper"` gives every run 1,003,520). The committed run took 60 minutes, over the
+# issue's 45 (headline 1,703 s, recurrent BC 829 s, comparisons 1,050 s).
+#
+# What the headline curves show (committed run, seed means on 100 layouts): with discrete moves
+# they are flat from the first point (6.4-6.7 steps to the goal from 100,352 to 903,168 steps,
+# the expert 6.5, 100% success), with one seed at 9.3 steps at the last point; with continuous
+# moves they reach 5.0 steps (the expert 5.05) at 301,056 steps and then wander between 5.2 and
+# 8.1 (99.0-100% success) to the end. Both plateau long before 1M: more steps would not change
+# the verdicts. Among the comparisons the positive-reward collapses show at the first curve
+# point; over its last three points the from-scratch run hovers at 88-98% success and 80-102
+# steps, and DAC's absorbing run swings between 94% and 100%.
 #
 # **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
 # measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the

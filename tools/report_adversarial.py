@@ -16,8 +16,9 @@ def section_07(rep: Report, res: dict) -> None:
     rep.add(
         "",
         f"Not a claim of the paper. Game 1 on random layouts, 100 demonstrations recorded once and no expert call "
-        f"after that; {res['env_steps_per_run']:,} policy env-steps a run; {res['n_eval']} fresh layouts per seed; "
-        f"{len(seeds)} seeds for `log D` from a BC start, one seed (seed 0, discrete) for every comparison.",
+        f"after that; {res['n_eval']} fresh layouts per seed; {len(seeds)} seeds for `log D` from a BC start "
+        f"({res.get('headline_env_steps_per_run', res['env_steps_per_run']):,} policy env-steps a run), one seed "
+        f"(seed 0, discrete) for every comparison ({res['env_steps_per_run']:,} a run).",
     )
     rep.figure("07_budget_curves.png", f"Success and steps against policy env-steps, {len(seeds)} seeds")
     rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
@@ -62,10 +63,11 @@ def section_07(rep: Report, res: dict) -> None:
             )
     rep.add("", "### Comparisons (seed 0, discrete moves)")
     rep.figure("07_comparisons.png", "Success and discriminator accuracy per comparison")
-    rep.add("", "| Run | Ratio | Success | BC start ratio |", "|---|---|---|---|")
+    rep.add("", "| Run | Policy env-steps | Ratio | Success | BC start ratio |", "|---|---|---|---|---|")
     for r in res["comparisons"]["rows"]:
         bc = "-" if r["bc_ratio"] is None else f"{r['bc_ratio']:.3f}"
-        rep.add(f"| {r['run']} | {r['ratio']:.3f} | {r['success']:.1%} | {bc} |")
+        steps = r.get("env_steps", res["env_steps_per_run"])
+        rep.add(f"| {r['run']} | {steps:,} | {r['ratio']:.3f} | {r['success']:.1%} | {bc} |")
     rep.figure("07_reward_fields.png", "The learned reward over one layout's grid")
     rep.add("", "### Notebook 06's small budget (2,560 steps a run) beside this one")
     rep.add("", "| Variant | 06: success (5 seeds) | 07: success (seed 0) | 07: ratio (seed 0) |", "|---|---|---|---|")
