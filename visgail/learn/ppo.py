@@ -149,7 +149,9 @@ def ppo_step(
     """One PPO update of ``policy`` and ``value_net`` in place (module docstring).
 
     Args:
-        obs: ``(B, *obs_shape)``; actions: ``(B,)`` long or ``(B, act_dim)`` float.
+        obs: ``(B, *obs_shape)``, or any batch both nets read that ``obs[idx]`` indexes
+            (``update_from_batch`` passes keypoint encoders' ``ColourGroups``);
+            actions: ``(B,)`` long or ``(B, act_dim)`` float.
         old_log_probs: ``(B,)`` ``log pi_old(a|s)`` of the policy that sampled the actions.
         advantages, returns, old_values: ``(B,)`` GAE estimates, their value targets and
             the value net's outputs they were computed with; advantages larger is better.
