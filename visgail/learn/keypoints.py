@@ -185,9 +185,10 @@ def group_frames(obs: torch.Tensor, *nets: nn.Module) -> torch.Tensor | ColourGr
     (``GROUPED_COLOURS_PER_CELL``); otherwise ``obs`` unchanged. The nets compute the
     same function either way, up to rounding."""
     encoders = [getattr(net, "encoder", None) for net in nets]
-    if not encoders or not all(isinstance(e, CellKeypointEncoder) and e.matmul for e in encoders):
-        return obs
-    if len({e.grid for e in encoders}) != 1:
+    if (
+        not all(isinstance(e, CellKeypointEncoder) and e.matmul for e in encoders)
+        or len({e.grid for e in encoders}) != 1
+    ):
         return obs
     groups = encoders[0].group(obs)
     return obs if groups is None else groups

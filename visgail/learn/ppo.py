@@ -177,6 +177,12 @@ def ppo_step(
     sums = {"policy_loss": 0.0, "value_loss": 0.0, "clip_frac": 0.0, "grad_norm": 0.0}
     steps, epochs_run, approx_kl = 0, 0, 0.0
     separate = _disjoint(policy, value_net)
+
+    def minibatch_value_loss(idx: torch.Tensor) -> torch.Tensor:
+        v_loss = value_loss(value_net(obs[idx]), old_values[idx], returns[idx], config.value_clip)
+        check_finite("value loss", v_loss)
+        return v_loss
+
     for _ in range(config.epochs):
         perm = torch.randperm(n, generator=generator, device=generator_device(generator, obs)).to(obs.device)
         kls = []
@@ -192,8 +198,7 @@ def ppo_step(
             loss = -surrogate - config.entropy_coef * entropy
             check_finite("policy loss", loss)
             if separate:  # one backward pass for both losses: the same gradients, half the passes
-                v_loss = value_loss(value_net(obs[idx]), old_values[idx], returns[idx], config.value_clip)
-                check_finite("value loss", v_loss)
+                v_loss = minibatch_value_loss(idx)
                 policy_optimizer.zero_grad()
                 value_optimizer.zero_grad()
                 (loss + v_loss).backward()
@@ -201,8 +206,7 @@ def ppo_step(
                 _clip_and_step(value_optimizer, config.max_grad_norm)
             else:  # the value net reads parameters the policy step just moved
                 sums["grad_norm"] += _step(policy_optimizer, loss, config.max_grad_norm)
-                v_loss = value_loss(value_net(obs[idx]), old_values[idx], returns[idx], config.value_clip)
-                check_finite("value loss", v_loss)
+                v_loss = minibatch_value_loss(idx)
                 _step(value_optimizer, v_loss, config.max_grad_norm)
             with torch.no_grad():
                 log_ratio = log_probs - old_log_probs[idx]
