@@ -222,7 +222,9 @@ plt.show()
 # summaries and a 16-wide GRU over time steps; Game 1's mission text is the same in every
 # episode, so what it adds over the keypoint policy is memory) trained by BC on whole
 # demonstrations: the same 100 each seed's adversarial runs see, under the square's 8
-# symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs
+# symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs, the learning rate annealed
+# on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`; at a constant rate one
+# continuous seed stalled on 3 of its 500 layouts, see `AdversarialBudget.recurrent_bc`)
 # (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
 # demonstrations; evaluated on the same 500 layouts per seed as the runs above.
 
@@ -244,7 +246,10 @@ recurrent_rows = [
     }
     for r in recurrent_runs
 ]
-print(f"recurrent BC: {B.recurrent_bc.epochs} epochs over {recurrent_runs[0]['demonstrations']} episodes")
+print(
+    f"recurrent BC: {B.recurrent_bc.epochs} epochs ({B.recurrent_bc.lr_schedule} learning rate)"
+    f" over {recurrent_runs[0]['demonstrations']} episodes"
+)
 print(pd.DataFrame(recurrent_rows).round(3).to_string(index=False))
 
 # %% [markdown]
@@ -485,7 +490,12 @@ results = {
     "n_eval": B.n_eval,
     "target": target,
     "beats_bc_start": beats,
-    "recurrent_bc": {"rows": recurrent_rows, "epochs": B.recurrent_bc.epochs, "agent": RECURRENT},
+    "recurrent_bc": {
+        "rows": recurrent_rows,
+        "epochs": B.recurrent_bc.epochs,
+        "lr_schedule": B.recurrent_bc.lr_schedule,
+        "agent": RECURRENT,
+    },
     "headline": {
         "rows": headline_rows,
         "curves": {f"{r['action_type']}/seed{r['seed']}": r["curve"] for r in headline_runs},

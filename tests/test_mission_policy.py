@@ -11,7 +11,14 @@ from visgail.env.datasets import expert_dataset
 from visgail.env.games import CORNERS, GAME_CLASSES, get_game
 from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
-from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, episode_loss
+from visgail.learn.mission_bc import (
+    Episodes,
+    MissionBCConfig,
+    MissionEnvPolicy,
+    dagger_episodes,
+    episode_loss,
+    train_bc,
+)
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 
 
@@ -97,6 +104,28 @@ def test_truncated_backprop_gives_the_same_loss_as_whole_episodes():
         cut = episode_loss(policy, *batch, tbptt=2)
     assert whole[1] == cut[1] == 12
     assert whole[0] == pytest.approx(cut[0], rel=1e-5)
+
+
+@pytest.mark.parametrize("schedule", ["constant", "cosine"])
+def test_bc_runs_each_epoch_at_its_scheduled_learning_rate(schedule):
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    images, missions = _frames(4)
+    data = Episodes(cells=policy.prepare(images), actions=torch.tensor([0, 1, 2, 3]), starts=np.array([0, 2, 4]),
+                    missions=missions[:2], games=np.full(2, 2))  # fmt: skip
+    config = MissionBCConfig(lr=2e-3, lr_schedule=schedule, batch_episodes=2)
+    opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
+    history = []
+    train_bc(policy, data, config, epochs=4, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+    want = [2e-3] * 4 if schedule == "constant" else [2e-3, 2e-3 * (1 + 2**-0.5) / 2, 1e-3, 2e-3 * (1 - 2**-0.5) / 2]
+    assert [h["lr"] for h in history] == pytest.approx(want)
+    assert opt.param_groups[0]["lr"] == pytest.approx(want[-1])  # the last epoch's step ran at it
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+
+
+def test_an_unknown_lr_schedule_is_a_clear_error():
+    with pytest.raises(ValueError, match=r"lr_schedule 'linear'.*constant.*cosine"):
+        MissionBCConfig(lr_schedule="linear")
 
 
 def test_env_policy_resets_each_worlds_state_at_its_episode_start():

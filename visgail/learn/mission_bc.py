@@ -16,6 +16,7 @@ rolls it out and labels every visited state with the noise-free expert
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -30,6 +31,9 @@ from visgail.env.registry import GAMES
 from visgail.learn.evaluate import EnvPolicy, sample_actions
 from visgail.learn.mission_policy import MissionPolicy
 
+LR_SCHEDULES: tuple[str, ...] = ("constant", "cosine")
+"""``MissionBCConfig.lr_schedule``'s choices."""
+
 
 @dataclass(frozen=True)
 class MissionBCConfig:
@@ -42,7 +46,11 @@ class MissionBCConfig:
     tbptt: int = 32
     """Steps between two cuts of the recurrent state's gradient."""
     lr: float = 1e-3
-    """Adam learning rate."""
+    """Adam learning rate (the first epoch's, under ``lr_schedule="cosine"``)."""
+    lr_schedule: str = "constant"
+    """``"constant"``: ``lr`` every epoch. ``"cosine"``: epoch ``e`` of a ``train_bc`` call of
+    ``E`` epochs runs at ``lr * (1 + cos(pi * e / E)) / 2`` (cosine annealing without
+    restarts, Loshchilov & Hutter 2017, stepped per epoch), from ``lr`` down towards 0."""
     dagger_rounds: int = 1
     """DAgger rounds after BC (the DAgger row only)."""
     dagger_envs: int = 32
@@ -59,6 +67,14 @@ class MissionBCConfig:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
         if not (self.lr > 0):
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
+        if self.lr_schedule not in LR_SCHEDULES:
+            raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}: choose one of {list(LR_SCHEDULES)}")
+
+    def epoch_lr(self, epoch: int, epochs: int) -> float:
+        """The learning rate of epoch ``epoch`` (from 0) of a ``train_bc`` call of ``epochs``."""
+        if self.lr_schedule == "cosine":
+            return self.lr * 0.5 * (1.0 + math.cos(math.pi * epoch / epochs))
+        return self.lr
 
 
 @dataclass
@@ -165,16 +181,20 @@ def train_bc(
     phase: str,
     bar=None,
 ) -> None:
-    """``epochs`` passes over ``data``; appends ``{"epoch", "phase", "episodes", "samples",
+    """``epochs`` passes over ``data``, each at ``config.epoch_lr`` (set on every parameter
+    group of ``opt``); appends ``{"epoch", "phase", "episodes", "samples", "lr",
     "train_loss"}`` to ``history`` per epoch."""
     policy.train()
-    for _ in range(epochs):
+    for epoch in range(epochs):
+        lr = config.epoch_lr(epoch, epochs)
+        for group in opt.param_groups:
+            group["lr"] = lr
         total, count = 0.0, 0
         for index in _batches(data.lengths, config.batch_episodes, rng):
             s, c = episode_loss(policy, *data.batch(index), config.tbptt, opt)
             total, count = total + s, count + c
         history.append({"epoch": len(history), "phase": phase, "episodes": len(data), "samples": count,
-                        "train_loss": total / count})  # fmt: skip
+                        "lr": lr, "train_loss": total / count})  # fmt: skip
         if bar is not None:
             bar.update(1)
             bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(data))

@@ -114,13 +114,18 @@ class AdversarialBudget:
     """Layouts rolled out side by side."""
     n_steps: int = BASE.n_steps
     """Steps of each per iteration."""
-    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80)
+    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80, lr_schedule="cosine")
     """Training of the recurrent BC agent (``visgail.studies.recurrent_bc``, no adversary):
     passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
     08's). 80, not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
     ``EVAL_SEED``) gave continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
     seeds 1 and 2: 1.031 and 1.083 at 40, 1.030 and 1.040 at 80; discrete was 1.002-1.007
-    at 20 (about 40 CPU-s a run at 20 epochs, 120 at 80, on an AMD EPYC core)."""
+    at 20 (about 40 CPU-s a run at 20 epochs, 120 at 80, on an AMD EPYC core). Cosine,
+    not constant: at a constant 1e-3, continuous seed 1 on an Intel Xeon with AMX ended
+    at 99.4% success and 1.38x the expert (3 of its 500 layouts capped at 300 steps, the
+    agent's first moves already under half the expert's length), and was still there at
+    120 epochs (99.6%, 1.29x); the cosine schedule gave 100% and 1.035x at epoch 40 (lr
+    halfway down) and 100% and 1.029x at 80."""
 
     def __post_init__(self) -> None:
         for name in ("n_demos", "iterations", "eval_every", "n_eval_curve", "n_eval", "num_envs", "n_steps"):
