@@ -224,7 +224,8 @@ plt.show()
 # demonstrations: the same 100 each seed's adversarial runs see, under the square's 8
 # symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs, the learning rate annealed
 # on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`; at a constant rate one
-# continuous seed stalled on 3 of its 500 layouts, see `AdversarialBudget.recurrent_bc`)
+# continuous seed stalled on 3 of its 500 layouts; on seeds 5-9, outside this notebook, the
+# cosine misses on 2 of 5 and the constant rate on 1: see `AdversarialBudget.recurrent_bc`)
 # (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
 # demonstrations; evaluated on the same 500 layouts per seed as the runs above.
 

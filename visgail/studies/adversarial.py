@@ -125,7 +125,10 @@ class AdversarialBudget:
     at 99.4% success and 1.38x the expert (3 of its 500 layouts capped at 300 steps, the
     agent's first moves already under half the expert's length), and was still there at
     120 epochs (99.6%, 1.29x); the cosine schedule gave 100% and 1.035x at epoch 40 (lr
-    halfway down) and 100% and 1.029x at 80."""
+    halfway down) and 100% and 1.029x at 80. Chosen on seed 1, so checked on seeds 5-9
+    (continuous, not in the notebook): cosine 1.017, 1.020, 1.303 (99.6%), 1.250 (loss
+    stuck at -0.36) and 1.002; constant 1.020, 1.393, 1.030, 1.009 and 1.062. Each misses
+    on some seeds (cosine 2 of seeds 0-9, constant 3), not on the same ones."""
 
     def __post_init__(self) -> None:
         for name in ("n_demos", "iterations", "eval_every", "n_eval_curve", "n_eval", "num_envs", "n_steps"):
