@@ -23,14 +23,14 @@ def section_07(rep: Report, res: dict) -> None:
     rep.figure("07_budget_curves.png", f"Success and steps against policy env-steps, {len(seeds)} seeds")
     rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
     recurrent = res["recurrent_bc"]
-    schedule = f", {recurrent['lr_schedule']} learning rate" if "lr_schedule" in recurrent else ""
+    agent = f"{recurrent['agent']}, {recurrent['epochs']} epochs, {recurrent['lr_schedule']} learning rate"
     for a in ("discrete", "continuous"):
         rows = [r for r in res["headline"]["rows"] if r["action_type"] == a]
         mine = [r for r in recurrent["rows"] if r["action_type"] == a]
         for name, group, rk, sk in (
             ("BC start", rows, "bc_ratio", "bc_success"),
             ("log D GAIL from the BC start", rows, "ratio", "success"),
-            (f"{recurrent['agent']}, {recurrent['epochs']} epochs{schedule}", mine, "ratio", "success"),
+            (agent, mine, "ratio", "success"),
         ):
             rs, ss = [r[rk] for r in group], [r[sk] for r in group]
             at = sum(x <= th["ratio"] and y >= th["success"] for x, y in zip(rs, ss))
