@@ -3,7 +3,7 @@
 import pytest
 import torch
 
-from visgail.learn.keypoints import CellKeypointEncoder
+from visgail.learn.keypoints import CellKeypointEncoder, map_features
 from visgail.studies.action_field import layout_with_agent_everywhere
 
 
@@ -148,3 +148,28 @@ def test_colour_groups_of_a_batch_serve_its_minibatches_and_every_keypoint_net()
     assert group_frames(noise, policy, value) is noise  # 1,200 distinct colours: the dense path
     with pytest.raises(ValueError, match="a 10x10 grid, this encoder.s is 5x5"):
         CellKeypointEncoder(grid=5, matmul=True)(groups)
+
+
+def _standardised_maps(anchor: tuple[int, int], instances: list[tuple[int, int]]) -> torch.Tensor:
+    """``(1, 2, 100)`` standardised score maps: map 0 peaks at ``anchor``, map 1 at ``instances``."""
+    raw = torch.zeros(1, 2, 100)
+    raw[0, 0, anchor[1] * 10 + anchor[0]] = 1.0
+    for x, y in instances:
+        raw[0, 1, y * 10 + x] = 1.0
+    return (raw - raw.mean(-1, keepdim=True)) / raw.std(-1, keepdim=True)
+
+
+@pytest.mark.parametrize("tiles", [[(6, 5)], [(7, 1), (8, 8), (1, 8), (6, 5)]])
+def test_nearest_instance_summary_needs_gain_to_see_far_instances(tiles):
+    enc = CellKeypointEncoder()
+    grid = torch.stack([enc.grid_x, enc.grid_y], dim=1)
+    maps = _standardised_maps((2, 2), tiles)
+    nearest = min(tiles, key=lambda c: abs(c[0] - 2) + abs(c[1] - 2))
+    want = torch.tensor([nearest[0] - 2, nearest[1] - 2], dtype=torch.float32)
+
+    def offset(gain: float) -> torch.Tensor:  # map 1's nearest instance to anchor 0, in cells
+        feats, _ = map_features(maps, grid, 3.0, anchors=1, nearest_gain=gain)
+        return feats[0, 1, 2:4] * 5
+
+    assert offset(1.0).abs().max() < 0.3  # 4 or more cells away: not seen at gain 1
+    assert torch.allclose(offset(5.0), want, atol=0.6)

@@ -208,3 +208,8 @@ def test_transposed_missions_name_the_transposed_target():
         end = np.round(eight.positions[row]).astype(int) + moves[eight.actions[row]]
         x, y = map(int, eight.missions[e].removeprefix("Go to ").split(","))
         assert eight.successes[e] and tuple(end) == (x, y), (e, eight.missions[e], end)
+
+
+def test_a_non_positive_nearest_gain_is_a_clear_error():
+    with pytest.raises(ValueError, match="nearest_gain"):
+        MissionPolicyConfig(nearest_gain=0.0)

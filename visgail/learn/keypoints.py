@@ -32,24 +32,36 @@ from visgail.env.constants import GRID_SIZE
 
 
 def map_features(
-    logits: torch.Tensor, grid: torch.Tensor, nearest_beta: float, anchors: int | None = None
+    logits: torch.Tensor,
+    grid: torch.Tensor,
+    nearest_beta: float,
+    anchors: int | None = None,
+    *,
+    nearest_gain: float = 1.0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Summaries of ``K`` score maps over the cells: ``logits`` ``(B, K, C)``, ``grid``
     ``(C, 2)`` cell centres in keypoint units. Returns per map ``(B, K, 2 [+ 2K])``: its
     keypoint (soft-argmax), then, if ``nearest_beta > 0``, for every anchor keypoint ``i``
     (the first ``anchors`` maps' keypoints; None: all ``K``)
     the soft position of the map's instance *nearest* ``i`` (softmax over cells of
-    ``logit - nearest_beta * |cell - kp_i|_1`` in cells, minus ``kp_i``: what a plain
-    soft-argmax cannot give when a map has several instances); and ``(B, K)`` presences
+    ``nearest_gain * logit - nearest_beta * |cell - kp_i|_1`` in cells, minus ``kp_i``:
+    what a plain soft-argmax cannot give when a map has several instances); and ``(B, K)`` presences
     (logsumexp of the map's scores: a soft-argmax alone cannot tell an absent object from
-    one at the centre)."""
+    one at the centre).
+
+    An instance ``d`` cells from the anchor is found only while its logit stands more
+    than ``nearest_beta * d / nearest_gain`` above the empty cells next to the anchor.
+    Standardised maps (zero mean, unit std over 100 cells) cap that contrast at about
+    10 for one instance and 4.9 for four, so at gain 1 and beta 3 the summary sees no
+    instance beyond 3.3 (one) or 1.6 (four) cells and reads about 0 instead."""
     kp = logits.softmax(-1) @ grid  # (B, K, 2)
     per_map = [kp]
     if nearest_beta > 0:
         side = round(grid.shape[0] ** 0.5)
         anchor = kp if anchors is None else kp[:, :anchors]
         cells_away = (grid[None, None] - anchor[:, :, None]).abs().sum(-1) * (side / 2)  # (B, anchor, C)
-        scores = logits[:, None] - nearest_beta * cells_away[:, :, None]  # (B, anchor, map, C)
+        gained = logits if nearest_gain == 1.0 else nearest_gain * logits
+        scores = gained[:, None] - nearest_beta * cells_away[:, :, None]  # (B, anchor, map, C)
         near = scores.softmax(-1) @ grid - anchor[:, :, None]  # (B, anchor, map, 2)
         per_map.append(near.transpose(1, 2).flatten(2))  # (B, map, 2 * anchors)
     return torch.cat(per_map, dim=2), logits.logsumexp(-1)

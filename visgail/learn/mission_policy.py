@@ -54,6 +54,10 @@ class MissionPolicyConfig:
     """Per-cell feature width (the FiLM-modulated layer)."""
     nearest_beta: float = 3.0
     """Distance penalty per cell of the nearest-instance summaries (0: none)."""
+    nearest_gain: float = 1.0
+    """Factor on the (standardised) map scores inside the nearest-instance softmax only.
+    At 1, an instance more than 1.6 cells (four of a kind, Game 9's tiles) or 3.3 cells
+    (one) from the anchor is not seen at all (``visgail.learn.keypoints.map_features``)."""
     normalise_maps: bool = True
     """Standardise each score map over the cells (zero mean, unit std) before its
     softmaxes: a thing in one cell of 100 then stands ~10 std out from the start, so every
@@ -86,6 +90,8 @@ class MissionPolicyConfig:
         for name in ("keypoints", "anchors", "cell_hidden", "embed", "mission_hidden", "mix_hidden"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)!r}")
+        if not self.nearest_gain > 0:
+            raise ValueError(f"nearest_gain must be > 0, got {self.nearest_gain!r}")
         if self.anchors > self.keypoints:
             raise ValueError(f"anchors must be <= keypoints ({self.keypoints}), got {self.anchors!r}")
         if self.memory < 0:
@@ -144,7 +150,8 @@ class MissionPolicy(nn.Module):
         logits = raw
         if self.config.normalise_maps:
             logits = (raw - raw.mean(-1, keepdim=True)) / (raw.std(-1, keepdim=True) + 1e-3)
-        maps, _ = map_features(logits, self.grid, self.config.nearest_beta, self.config.anchors)
+        c = self.config
+        maps, _ = map_features(logits, self.grid, c.nearest_beta, c.anchors, nearest_gain=c.nearest_gain)
         presence = raw.logsumexp(-1)
         feats = [maps.flatten(1), presence] + ([mission] if mission is not None else [])
         return self.mix(torch.cat(feats, dim=1))
