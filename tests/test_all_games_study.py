@@ -8,10 +8,10 @@ from gymnasium.utils import seeding
 
 from visgail.env.games import get_game
 from visgail.learn.augment import mirror_mission
-from visgail.learn.checkpoint import CheckpointError
+from visgail.learn.checkpoint import CheckpointError, save_checkpoint
 from visgail.learn.evaluate import evaluate, random_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
-from visgail.learn.mission_policy import MissionPolicy
+from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 from visgail.studies.all_games import (
     HELDOUT,
     AllGamesBudget,
@@ -92,3 +92,17 @@ def test_bc_on_the_mission_policy_beats_a_random_policy(tmp_path):
     learned = evaluate_games(policy, [7], 50, seed=0, action_type="discrete", max_steps=60)["7"]
     rand = evaluate(random_policy("discrete", seed=0), 7, 50, obs_type="image", action_type="discrete", max_steps=60)
     assert learned["success_rate"] > rand.success_rate + 0.3 and learned["mean"] < rand.mean
+
+
+def test_weights_saved_before_nearest_gain_existed_load_at_the_gain_they_were_trained_with(tmp_path):
+    policy = MissionPolicy(MissionPolicyConfig(nearest_gain=1.0, memory=4), discrete=True)
+    state = {"state_dict": policy.state_dict(), "discrete": True}
+    save_checkpoint(tmp_path / "new.pt", kind="mission_policy", state=state, config=policy.config)
+    assert load_mission_policy(tmp_path / "new.pt").config == policy.config
+    old = tmp_path / "old.pt"  # the same file as written before the field: no nearest_gain key
+    save_checkpoint(old, kind="mission_policy", state=state, config=policy.config)
+    payload = torch.load(old, weights_only=True)
+    del payload["config"]["nearest_gain"]
+    torch.save(payload, old)
+    assert MissionPolicyConfig().nearest_gain != 1.0
+    assert load_mission_policy(old).config.nearest_gain == 1.0

@@ -54,10 +54,12 @@ class MissionPolicyConfig:
     """Per-cell feature width (the FiLM-modulated layer)."""
     nearest_beta: float = 3.0
     """Distance penalty per cell of the nearest-instance summaries (0: none)."""
-    nearest_gain: float = 1.0
+    nearest_gain: float = 5.0
     """Factor on the (standardised) map scores inside the nearest-instance softmax only.
-    At 1, an instance more than 1.6 cells (four of a kind, Game 9's tiles) or 3.3 cells
-    (one) from the anchor is not seen at all (``visgail.learn.keypoints.map_features``)."""
+    At 1 (before 2026-12-18), an instance more than 1.6 cells (four of a kind, Game 9's
+    tiles) or 3.3 cells (one) from the anchor was not seen at all
+    (``visgail.learn.keypoints.map_features``), and Game 9's agent headed for its tiles'
+    centroid: 1.36x and 6.21x the expert's steps on seeds 0 and 1, 1.05x and 1.03x at 5."""
     normalise_maps: bool = True
     """Standardise each score map over the cells (zero mean, unit std) before its
     softmaxes: a thing in one cell of 100 then stands ~10 std out from the start, so every

@@ -291,7 +291,8 @@ def load_mission_policy(path: str | Path) -> MissionPolicy:
     """The policy ``run_all_games(..., save_dir=...)`` saved at ``path`` (weights-only
     loading; ``visgail.learn.checkpoint.CheckpointError`` for a foreign or damaged file)."""
     ckpt = load_checkpoint(path, expect_kind="mission_policy")
-    policy = MissionPolicy(config_from_dict(MissionPolicyConfig, ckpt.config), discrete=bool(ckpt.state["discrete"]))
+    config = {"nearest_gain": 1.0} | ckpt.config  # files from before the field were trained at 1
+    policy = MissionPolicy(config_from_dict(MissionPolicyConfig, config), discrete=bool(ckpt.state["discrete"]))
     policy.load_state_dict(ckpt.state["state_dict"])
     return policy.eval()
 
