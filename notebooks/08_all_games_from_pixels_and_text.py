@@ -26,7 +26,11 @@
 #   (`visgail.learn.mission`);
 # - the frame: pooled to the 10x10 cell grid, a per-cell layer whose features the mission
 #   scales and shifts (FiLM, BabyAI's design), then score maps summarised as keypoints,
-#   presences and nearest instances (`visgail.learn.keypoints.map_features`);
+#   presences and nearest instances (`visgail.learn.keypoints.map_features`; the nearest-instance
+#   softmax multiplies the standardised scores by `nearest_gain` = 5: at 1 an instance more than
+#   1.6 to 3.3 cells from the agent was not seen, and Game 9's agent headed for the centroid of
+#   its tiles: 2.35x the expert's steps in the run before this one, 1.45x in this one, where
+#   4 of 5 seeds are at 1.02-1.05x);
 # - memory: a 16-wide GRU over time steps, zeroed at every episode start, for what the frame
 #   does not show (Game 2's goals visited so far, Game 4's corner).
 #
@@ -116,12 +120,13 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
-# agent one DAgger round with its evaluation) costs about 18 to 24 core-minutes at 20 BC epochs
-# on the machine this notebook's committed run used (an Intel Xeon without AMX, about 2.7x
-# slower on matrix products than the earlier benchmarks' machine; README). **5 seeds:** the agent
-# (FiLM + memory), both action types, with its DAgger row (10 runs). **2 seeds, discrete:**
-# each ablation (6 runs), enough to see a game fall apart, not to rank close variants;
-# the issue asks for 5.
+# agent one DAgger round with its evaluation) costs 15 to 17 core-minutes for the agent
+# (872-1,033 CPU-s) and 10 to 13 for an ablation (595-768 CPU-s) at 20 BC epochs, on the
+# machine this notebook's committed run used (an AMD EPYC with AVX2, no AVX-512 or AMX);
+# an Intel Xeon without AMX took 1,358-1,430 CPU-s for the agent's runs (README). **5 seeds:**
+# the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
+# adds 5 with continuous moves). **2 seeds, discrete:** each ablation (6 runs), enough to
+# see a game fall apart, not to rank close variants; the issue asks for 5.
 
 # %%
 ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
