@@ -25,12 +25,16 @@
 #   digits and marks split off (`"2,9"` is `2 , 9`), a word embedding and a GRU
 #   (`visgail.learn.mission`);
 # - the frame: pooled to the 10x10 cell grid, a per-cell layer whose features the mission
-#   scales and shifts (FiLM, BabyAI's design), then score maps summarised as keypoints,
-#   presences and nearest instances (`visgail.learn.keypoints.map_features`; the nearest-instance
-#   softmax multiplies the standardised scores by `nearest_gain` = 5: at 1 an instance more than
-#   1.6 to 3.3 cells from the agent was not seen, and Game 9's agent headed for the centroid of
-#   its tiles: 2.35x the expert's steps in the run before this one, 1.45x in this one, where
-#   4 of 5 seeds are at 1.02-1.05x);
+#   and the frame's own contents (the features' maximum over the cells, BabyAI's global
+#   max-pool; `frame_context`) scale and shift (FiLM, BabyAI's design), then score maps
+#   summarised as keypoints, presences and nearest instances
+#   (`visgail.learn.keypoints.map_features`). Two fixes found by looking at failed episodes:
+#   the frame context lets a map light the goal that Game 3's indicator names (conditioned on
+#   the mission alone, the agent went to Goal0 first on 60% of layouts whatever the colour:
+#   1.84x the expert's steps in the run before this one, 1.27x in this one), and the
+#   nearest-instance softmax multiplies the standardised scores by `nearest_gain` = 5 (at 1
+#   an instance more than 1.6 to 3.3 cells from the agent was not seen, and Game 9's agent
+#   headed for the centroid of its tiles: 2.35x two runs ago, 1.45x in the last, 1.08x now);
 # - memory: a 16-wide GRU over time steps, zeroed at every episode start, for what the frame
 #   does not show (Game 2's goals visited so far, Game 4's corner).
 #
@@ -120,8 +124,8 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
-# agent one DAgger round with its evaluation) costs 15 to 17 core-minutes for the agent
-# (872-1,033 CPU-s) and 10 to 13 for an ablation (595-768 CPU-s) at 20 BC epochs, on the
+# agent one DAgger round with its evaluation) costs 14 to 15 core-minutes for the agent
+# (851-872 CPU-s) and 10 to 13 for an ablation (573-771 CPU-s) at 20 BC epochs, on the
 # machine this notebook's committed run used (an AMD EPYC with AVX2, no AVX-512 or AMX);
 # an Intel Xeon without AMX took 1,358-1,430 CPU-s for the agent's runs (README). **5 seeds:**
 # the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`

@@ -94,15 +94,20 @@ def test_bc_on_the_mission_policy_beats_a_random_policy(tmp_path):
     assert learned["success_rate"] > rand.success_rate + 0.3 and learned["mean"] < rand.mean
 
 
-def test_weights_saved_before_nearest_gain_existed_load_at_the_gain_they_were_trained_with(tmp_path):
-    policy = MissionPolicy(MissionPolicyConfig(nearest_gain=1.0, memory=4), discrete=True)
+def test_weights_saved_before_a_field_existed_load_as_they_were_trained(tmp_path):
+    policy = MissionPolicy(MissionPolicyConfig(nearest_gain=1.0, frame_context=False, memory=4), discrete=True)
     state = {"state_dict": policy.state_dict(), "discrete": True}
     save_checkpoint(tmp_path / "new.pt", kind="mission_policy", state=state, config=policy.config)
     assert load_mission_policy(tmp_path / "new.pt").config == policy.config
-    old = tmp_path / "old.pt"  # the same file as written before the field: no nearest_gain key
+    old = tmp_path / "old.pt"  # the same file as written before the fields: no such keys
     save_checkpoint(old, kind="mission_policy", state=state, config=policy.config)
     payload = torch.load(old, weights_only=True)
-    del payload["config"]["nearest_gain"]
+    del payload["config"]["nearest_gain"], payload["config"]["frame_context"]
     torch.save(payload, old)
-    assert MissionPolicyConfig().nearest_gain != 1.0
-    assert load_mission_policy(old).config.nearest_gain == 1.0
+    assert MissionPolicyConfig().nearest_gain != 1.0 and MissionPolicyConfig().frame_context
+    loaded = load_mission_policy(old)
+    assert loaded.config == policy.config
+    images = torch.zeros(1, 53, 53, 3, dtype=torch.uint8)
+    with torch.no_grad():
+        want = policy(images, ["Go to Goal0"], None)[0].logits
+        assert torch.equal(loaded(images, ["Go to Goal0"], None)[0].logits, want)

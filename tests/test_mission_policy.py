@@ -90,9 +90,10 @@ def test_memory_carries_the_past_and_only_with_a_gru(memory):
     assert torch.allclose(dist.probs[0], dist.probs[1]) == (memory == 0)
 
 
-def test_truncated_backprop_gives_the_same_loss_as_whole_episodes():
+@pytest.mark.parametrize("trace", [False, True])
+def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(trace):
     torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, visited_trace=trace, frame_context=trace), discrete=True)
     images, missions = _frames(4)
     cells = policy.prepare(images)
     data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
@@ -213,3 +214,46 @@ def test_transposed_missions_name_the_transposed_target():
 def test_a_non_positive_nearest_gain_is_a_clear_error():
     with pytest.raises(ValueError, match="nearest_gain"):
         MissionPolicyConfig(nearest_gain=0.0)
+
+
+def test_frame_context_and_visited_trace_need_film_and_memory():
+    with pytest.raises(ValueError, match="frame_context.*film"):
+        MissionPolicyConfig(frame_context=True, conditioning="concat")
+    with pytest.raises(ValueError, match="visited_trace.*memory"):
+        MissionPolicyConfig(visited_trace=True, memory=0)
+
+
+@pytest.mark.parametrize("context", [False, True])
+def test_with_frame_context_one_cell_changes_every_cells_scores(context):
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(frame_context=context), discrete=True)
+    images, missions = _frames(1)
+    cells = policy.prepare(images).repeat(2, 1, 1, 1)
+    cells[1, :, 0, 0] = torch.tensor([1.0, -1.0, 1.0])  # another colour in the top-left cell only
+    with torch.no_grad():
+        raw = policy.score_maps(cells, policy.read(missions * 2))  # (2, K, 100)
+    others = raw[:, :, 1:]  # every cell but the changed one
+    assert not torch.equal(raw[0, :, 0], raw[1, :, 0])
+    assert torch.equal(others[0], others[1]) == (not context)
+
+
+def test_the_visited_trace_grows_and_acting_step_by_step_equals_unrolling():
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, visited_trace=True), discrete=True)
+    assert policy.state_size == 8 + 4 * 100 + 1
+    images, missions = _frames(3)
+    cells = policy.prepare(images)
+    steps = torch.stack([cells[[0, 1]], cells[[2, 0]], cells[[1, 1]]], dim=1)  # (2 episodes, 3 steps)
+    with torch.no_grad():
+        out, state = policy.unroll(steps, policy.read(missions[:2]), policy.initial_state(2))
+        hidden, traces = None, []
+        for t in range(3):
+            dist, hidden = policy(steps[:, t], missions[:2], hidden)
+            assert torch.allclose(dist.logits, policy.distribution(out[:, t]).logits, atol=1e-5)
+            traces.append(hidden[:, 8:108])
+    assert torch.allclose(hidden, state, atol=1e-6)
+    assert traces[0].sum() == 0  # one frame: nothing has moved yet
+    changed = (cells[0] != cells[2]).any(0).flatten() | (cells[2] != cells[1]).any(0).flatten()
+    assert torch.equal(traces[1][0].bool(), (cells[0] != cells[2]).any(0).flatten())
+    assert torch.equal(traces[2][0].bool(), changed)  # a running "ever changed"
+    assert torch.equal(traces[2][1].bool(), (cells[1] != cells[0]).any(0).flatten())  # frames 1, 0, 1

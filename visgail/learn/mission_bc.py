@@ -153,9 +153,7 @@ def episode_loss(policy: MissionPolicy, cells, actions, mask, missions, tbptt: i
     total, count = 0.0, int(mask.sum())
     for a in range(0, t, tbptt):
         z = min(a + tbptt, t)
-        m = None if mission is None else mission.repeat_interleave(z - a, dim=0)
-        feats = policy.frame_features(cells[:, a:z].flatten(0, 1), m).view(b, z - a, -1)
-        out, hidden = policy.decide(feats, hidden)
+        out, hidden = policy.unroll(cells[:, a:z], mission, hidden)
         nll = -policy.distribution(out).log_prob(actions[:, a:z])  # (B, chunk)
         loss = (nll * mask[:, a:z]).sum() / count
         if opt is not None:

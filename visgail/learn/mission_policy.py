@@ -11,9 +11,11 @@ Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
 1. cells: the frame average-pooled to 10x10 cell colours (``CellKeypointEncoder.prepare``),
    each with its cell's ``(x, y)`` -> FC(``cell_hidden``)-LeakyReLU per cell;
 2. FiLM (Perez et al. 2018): the mission (``visgail.learn.mission.MissionEncoder``, a GRU
-   over word embeddings) gives a scale and shift per feature, ``h <- LeakyReLU(W h *
-   (1 + gamma(m)) + beta(m))``, the same for every cell, so the mission decides what the
-   score maps light up ("the Water tiles", "cell 2,9", "the north half");
+   over word embeddings) and, with ``frame_context``, the frame's contents (the features'
+   maximum over the cells) give a scale and shift per feature, ``h <- LeakyReLU(W h *
+   (1 + gamma(m, f)) + beta(m, f))``, the same for every cell, so the mission decides what
+   the score maps light up ("the Water tiles", "cell 2,9", "the north half") and the
+   frame can change it (Game 3: the goal the indicator's colour names);
    ``conditioning="concat"`` skips this (the mission joins at step 4 only) and ``"none"``
    reads no mission at all (the paper's input);
 3. ``keypoints`` score maps over the cells, summarised by
@@ -24,7 +26,8 @@ Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
 5. [step 4's features, GRU output] -> ``visgail.learn.nets.trunk`` -> a categorical over the
    4 moves or a Gaussian over the 2-D move (``action_distribution``).
 
-Hidden state: ``(B, memory)`` float32, zeros at an episode's start (``initial_state``).
+Hidden state: ``(B, state_size)`` float32 (the GRU's ``memory``, then the visited trace if
+any), zeros at an episode's start (``initial_state``).
 """
 
 from __future__ import annotations
@@ -85,6 +88,28 @@ class MissionPolicyConfig:
     ``"none"`` (image only, the paper's input)."""
     log_std_init: float = -0.5
     """Initial log-std of the Gaussian (continuous actions)."""
+    frame_context: bool = True
+    """FiLM reads the frame's contents as well as the mission: the max over the cells of
+    the per-cell features (BabyAI's global max-pool), so that a score map can light the
+    cell that matters *given the rest of the frame*: Game 3's goal is named by the
+    indicator's colour, elsewhere on the grid, and a per-cell layer conditioned on the
+    mission alone cannot tell which goal that is. Without it (before 2026-12-20) the
+    agent of seed 0 went first to Goal0 on 60% of 200 fresh Game 3 layouts whatever the
+    colour, and on 80% (red) and 41% (green) of its own training layouts; a one-seed
+    probe pair (seeds 0 and 2, all 11 games, BC only) then took 1.29x and 1.27x the
+    expert's steps on Game 3, from 2.14x and 2.45x. Only with ``conditioning="film"``."""
+    visited_trace: bool = False
+    """A spatial memory beside the GRU, parameter-free: per cell, whether its colour has
+    changed between two consecutive frames of this episode, that is whether the agent
+    (the only thing that moves) has entered or left it; fed to every cell's features as a
+    sixth input. A goal's cell then looks different once visited, so Game 2's next
+    waypoint and Game 4's corner detour can be lit by the score maps themselves instead
+    of being bookkept by the GRU. Computed from the frames alone, carried in the hidden
+    state (``state_size``); ``memory=0`` (the ablation) has none. Off: in a probe (seeds
+    0 and 2, all 11 games, BC only, with ``frame_context``) it took Game 2 to 2.10x and
+    2.14x the expert's steps (from 3.75x and 3.02x) but Game 4 to 5.20x and 3.14x (from
+    2.45x and 2.12x), with 79% and 92% success there: the agent's own wandering leaves
+    traces that no demonstration shows."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -96,6 +121,10 @@ class MissionPolicyConfig:
             raise ValueError(f"nearest_gain must be > 0, got {self.nearest_gain!r}")
         if self.anchors > self.keypoints:
             raise ValueError(f"anchors must be <= keypoints ({self.keypoints}), got {self.anchors!r}")
+        if self.frame_context and self.conditioning != "film":
+            raise ValueError(f"frame_context needs conditioning='film', got {self.conditioning!r}")
+        if self.visited_trace and self.memory == 0:
+            raise ValueError("visited_trace is memory: it needs memory >= 1 (memory=0 is the no-memory ablation)")
         if self.memory < 0:
             raise ValueError(f"memory must be >= 0 (0: no memory), got {self.memory!r}")
 
@@ -110,11 +139,12 @@ class MissionPolicy(nn.Module):
         self.act_dim = 4 if discrete else 2
         self.cells = CellKeypointEncoder(keypoints=1)  # its pooling and cell grid only
         self.register_buffer("grid", torch.stack([self.cells.grid_x, self.cells.grid_y], dim=1), persistent=False)
-        self.cell_in = nn.Linear(3 + 2, c.cell_hidden)
+        self.cell_in = nn.Linear(3 + 2 + (1 if c.visited_trace else 0), c.cell_hidden)
         self.cell_mid = nn.Linear(c.cell_hidden, c.cell_hidden)
         self.scores = nn.Linear(c.cell_hidden, c.keypoints)
         self.mission = MissionEncoder(embed=c.embed, hidden=c.mission_hidden) if c.conditioning != "none" else None
-        self.film = nn.Linear(c.mission_hidden, 2 * c.cell_hidden) if c.conditioning == "film" else None
+        film_in = c.mission_hidden + (c.cell_hidden if c.frame_context else 0)
+        self.film = nn.Linear(film_in, 2 * c.cell_hidden) if c.conditioning == "film" else None
         per_map = 3 + (2 * c.anchors if c.nearest_beta > 0 else 0)
         mix_in = c.keypoints * per_map + (c.mission_hidden if self.mission is not None else 0)
         self.mix = nn.Sequential(nn.Linear(mix_in, c.mix_hidden), nn.LeakyReLU())
@@ -131,32 +161,78 @@ class MissionPolicy(nn.Module):
         """``(N, 53, 53, 3)`` uint8 -> ``(N, 3, 10, 10)`` cell colours (parameter-free)."""
         return self.cells.prepare(images)
 
+    @property
+    def state_size(self) -> int:
+        """Width of the hidden state: the GRU's ``memory``; then, with ``visited_trace``,
+        per cell its trace (0 or 1), the last frame's ``C x 3`` cell colours and a flag
+        (1 once the episode has a last frame)."""
+        return self.config.memory + (4 * self.grid.shape[0] + 1 if self.config.visited_trace else 0)
+
     def initial_state(self, batch: int) -> torch.Tensor:
-        """``(batch, memory)`` zeros: the hidden state at an episode's start."""
-        return torch.zeros(batch, self.config.memory)
+        """``(batch, state_size)`` zeros: the hidden state at an episode's start."""
+        return torch.zeros(batch, self.state_size)
 
     def read(self, missions: Sequence[str]) -> torch.Tensor | None:
         """``(B, mission_hidden)`` mission features, or None when the policy reads none."""
         return None if self.mission is None else self.mission(list(missions))
 
-    def frame_features(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
-        """``(N, 3, 10, 10)`` prepared frames and ``(N, mission_hidden)`` mission features
-        (or None) -> ``(N, mix_hidden)``: steps 1-4 before the memory."""
+    def cell_inputs(self, cells: torch.Tensor) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames -> ``(N, C, 5)``: each cell's colour and centre."""
         n = cells.shape[0]
-        x = torch.cat([cells.flatten(2).transpose(1, 2), self.grid.expand(n, -1, -1)], dim=2)  # (N, C, 5)
+        return torch.cat([cells.flatten(2).transpose(1, 2), self.grid.expand(n, -1, -1)], dim=2)
+
+    def score_maps(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, visited: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames, ``(N, mission_hidden)`` mission features (or
+        None) and, with ``visited_trace``, ``(N, C)`` visited traces -> ``(N, keypoints, C)``
+        raw per-cell scores of the score maps (steps 1-3 before the softmaxes)."""
+        x = self.cell_inputs(cells)
+        if self.config.visited_trace:
+            x = torch.cat([x, visited.unsqueeze(2)], dim=2)  # (N, C, 6)
         h = self.cell_mid(F.leaky_relu(self.cell_in(x)))  # (N, C, cell_hidden)
         if self.film is not None:
-            gamma, beta = self.film(mission).unsqueeze(1).chunk(2, dim=2)
+            context = torch.cat([mission, h.amax(1)], dim=1) if self.config.frame_context else mission
+            gamma, beta = self.film(context).unsqueeze(1).chunk(2, dim=2)
             h = h * (1.0 + gamma) + beta
-        raw = self.scores(F.leaky_relu(h)).transpose(1, 2).contiguous()  # (N, K, C)
-        logits = raw
-        if self.config.normalise_maps:
-            logits = (raw - raw.mean(-1, keepdim=True)) / (raw.std(-1, keepdim=True) + 1e-3)
+        return self.scores(F.leaky_relu(h)).transpose(1, 2).contiguous()
+
+    def frame_features(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, visited: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """``score_maps``'s inputs -> ``(N, mix_hidden)``: steps 1-4 before the memory."""
+        raw = self.score_maps(cells, mission, visited)  # (N, K, C)
         c = self.config
+        logits = _standardise(raw) if c.normalise_maps else raw
         maps, _ = map_features(logits, self.grid, c.nearest_beta, c.anchors, nearest_gain=c.nearest_gain)
         presence = raw.logsumexp(-1)
         feats = [maps.flatten(1), presence] + ([mission] if mission is not None else [])
         return self.mix(torch.cat(feats, dim=1))
+
+    def unroll(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``T`` consecutive steps of ``B`` episodes: ``(B, T, 3, 10, 10)`` prepared frames,
+        ``(B, mission_hidden)`` mission features (or None) and the ``(B, state_size)`` state
+        before them -> ``(B, T, act_dim)`` head outputs and the state after them. The
+        visited trace at step ``t`` covers steps ``0..t`` (the current cell included)."""
+        b, t = cells.shape[:2]
+        frames = cells.flatten(0, 1)
+        m = None if mission is None else mission.repeat_interleave(t, dim=0)
+        mem, c = self.config.memory, self.grid.shape[0]
+        gru, visited = hidden[:, :mem], None
+        if self.config.visited_trace:
+            colours = cells.flatten(3).transpose(2, 3)  # (B, T, C, 3)
+            last = torch.cat([hidden[:, None, mem + c : mem + 4 * c].view(b, 1, c, 3), colours[:, :-1]], dim=1)
+            known = torch.cat([hidden[:, None, -1:] > 0, torch.ones(b, t - 1, 1, dtype=torch.bool)], dim=1)
+            moved = ((colours != last).any(-1) & known).float()  # (B, T, C): the agent came or went
+            trace = torch.maximum(moved.cummax(1).values, hidden[:, None, mem : mem + c])
+            visited = trace.flatten(0, 1)
+        feats = self.frame_features(frames, m, visited).view(b, t, -1)
+        out, gru = self.decide(feats, gru)
+        if visited is None:
+            return out, gru
+        return out, torch.cat([gru, trace[:, -1], colours[:, -1].flatten(1), torch.ones(b, 1)], dim=1)
 
     def decide(self, feats: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(B, T, mix_hidden)`` features of ``T`` consecutive steps and ``(B, memory)``
@@ -183,8 +259,13 @@ class MissionPolicy(nn.Module):
             raise ValueError(f"missions must be a sequence of {b} strings, one per image, got {got}")
         if hidden is None:
             hidden = self.initial_state(b)
-        if tuple(hidden.shape) != (b, self.config.memory):
-            raise ValueError(f"hidden must have shape ({b}, {self.config.memory}), got {tuple(hidden.shape)}")
+        if tuple(hidden.shape) != (b, self.state_size):
+            raise ValueError(f"hidden must have shape ({b}, {self.state_size}), got {tuple(hidden.shape)}")
         cells = images if self.cells.is_prepared(images) else self.prepare(images)
-        out, hidden = self.decide(self.frame_features(cells, self.read(missions)).unsqueeze(1), hidden)
+        out, hidden = self.unroll(cells.unsqueeze(1), self.read(missions), hidden)
         return self.distribution(out[:, 0]), hidden
+
+
+def _standardise(scores: torch.Tensor) -> torch.Tensor:
+    """Each map of ``scores`` ``(..., C)`` at zero mean and unit std over its cells."""
+    return (scores - scores.mean(-1, keepdim=True)) / (scores.std(-1, keepdim=True) + 1e-3)

@@ -162,8 +162,8 @@ BUDGETS["paper"] = BUDGETS["full"]  # the paper fixes no size for this study; no
 VARIANTS: dict[str, MissionPolicyConfig] = {
     "film": MissionPolicyConfig(),
     "no_memory": MissionPolicyConfig(memory=0),
-    "concat": MissionPolicyConfig(conditioning="concat"),
-    "image_only": MissionPolicyConfig(conditioning="none"),
+    "concat": MissionPolicyConfig(conditioning="concat", frame_context=False),
+    "image_only": MissionPolicyConfig(conditioning="none", frame_context=False),
 }
 """The agent (FiLM + memory) and its ablations; ``"film"`` also gets the DAgger row."""
 
@@ -287,11 +287,16 @@ def _save(policy: MissionPolicy, variant: str, save_dir: str | None, name: str) 
         save_checkpoint(Path(save_dir) / f"{name}.pt", kind="mission_policy", state=state, config=VARIANTS[variant])
 
 
+LEGACY_CONFIG: dict = {"nearest_gain": 1.0, "frame_context": False}
+"""``MissionPolicyConfig`` fields added after weights were first saved, at the values those
+weights were trained with (``load_mission_policy`` fills a file's missing fields from it)."""
+
+
 def load_mission_policy(path: str | Path) -> MissionPolicy:
     """The policy ``run_all_games(..., save_dir=...)`` saved at ``path`` (weights-only
     loading; ``visgail.learn.checkpoint.CheckpointError`` for a foreign or damaged file)."""
     ckpt = load_checkpoint(path, expect_kind="mission_policy")
-    config = {"nearest_gain": 1.0} | ckpt.config  # files from before the field were trained at 1
+    config = LEGACY_CONFIG | ckpt.config  # files from before a field were trained without it
     policy = MissionPolicy(config_from_dict(MissionPolicyConfig, config), discrete=bool(ckpt.state["discrete"]))
     policy.load_state_dict(ckpt.state["state_dict"])
     return policy.eval()
