@@ -219,7 +219,8 @@ plt.show()
 # ## A recurrent BC agent: memory and the 8 symmetries, no adversary
 #
 # Notebook 08's agent (`visgail.learn.mission_policy.MissionPolicy`: per-cell features, keypoint
-# summaries and a 16-wide GRU over time steps; Game 1's mission text is the same in every
+# summaries and a 16-wide GRU over time steps; without the frame context notebook 08 added
+# later for Game 3, `visgail.studies.recurrent_bc.NETWORK`; Game 1's mission text is the same in every
 # episode, so what it adds over the keypoint policy is memory) trained by BC on whole
 # demonstrations: the same 100 each seed's adversarial runs see, under the square's 8
 # symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs, the learning rate annealed

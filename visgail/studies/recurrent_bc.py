@@ -4,7 +4,7 @@ The same 100 demonstrations ``run_adversarial`` sees (Game 1, fully random layou
 ``expert_dataset(1, n_demos, seed=seed)``), their images under the square's 8 symmetries
 (``visgail.learn.augment.mirror_augment(transpose=True)``: exact for the renderer, the
 moves and the mission; no new expert label), and notebook 08's agent
-(``visgail.learn.mission_policy.MissionPolicy``, the ``"film"`` configuration: per-cell
+(``visgail.learn.mission_policy.MissionPolicy``, the ``"film"`` configuration (``NETWORK``): per-cell
 features, keypoint summaries and a 16-wide GRU over time steps; Game 1's mission is the
 same every episode, so what it adds over the keypoint policy is the memory) trained by
 ``visgail.learn.mission_bc.train_bc`` on whole demonstrations. Nothing after the
@@ -34,8 +34,11 @@ from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget
 from visgail.studies.all_games import VARIANTS
 from visgail.studies.results import choose_budget, jsonable
 
-AGENT = "film"
-"""The ``visgail.studies.all_games.VARIANTS`` entry trained here (notebook 08's agent)."""
+NETWORK = dataclasses.replace(VARIANTS["film"], frame_context=False)
+"""Notebook 08's agent (``visgail.studies.all_games.VARIANTS["film"]``) as notebook 07's
+committed run trained it: without ``frame_context`` (added on 2026-12-20 for Game 3's
+indicator; Game 1's frames hold nothing for it to read, and with it the recurrent BC test at the
+small budget took 212.65 steps on 40 layouts, the random policy 166.05)."""
 
 
 def run_recurrent_bc(
@@ -62,7 +65,7 @@ def run_recurrent_bc(
     demos = expert_dataset(
         1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
     )
-    policy = MissionPolicy(VARIANTS[AGENT], discrete=action_type == "discrete")
+    policy = MissionPolicy(NETWORK, discrete=action_type == "discrete")
     augmented = mirror_augment(demos, transpose=True)
     data = Episodes.from_dataset(augmented, range(augmented.n_trajectories), policy)
     history: list[dict] = []
@@ -82,7 +85,7 @@ def run_recurrent_bc(
             "expert_queries": 0,
             "demonstrations": len(data),
             "history": history,
-            "config": dataclasses.asdict(VARIANTS[AGENT]),
+            "config": dataclasses.asdict(NETWORK),
             "bc": dataclasses.asdict(b.recurrent_bc),
             "cpu_s": time.process_time() - t0,
         }
