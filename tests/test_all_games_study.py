@@ -111,3 +111,19 @@ def test_weights_saved_before_a_field_existed_load_as_they_were_trained(tmp_path
     with torch.no_grad():
         want = policy(images, ["Go to Goal0"], None)[0].logits
         assert torch.equal(loaded(images, ["Go to Goal0"], None)[0].logits, want)
+
+
+@pytest.mark.parametrize("value", [False, True])
+def test_weights_saved_with_a_field_removed_since_load_only_at_its_kept_value(tmp_path, value):
+    policy = MissionPolicy(MissionPolicyConfig(memory=4), discrete=True)
+    path = tmp_path / "trace.pt"
+    save_checkpoint(path, kind="mission_policy", state={"state_dict": policy.state_dict(), "discrete": True},
+                    config=policy.config)  # fmt: skip
+    payload = torch.load(path, weights_only=True)
+    payload["config"]["visited_trace"] = value  # as written when the field existed
+    torch.save(payload, path)
+    if value:
+        with pytest.raises(ValueError, match="visited_trace=True.*removed"):
+            load_mission_policy(path)
+    else:
+        assert load_mission_policy(path).config == policy.config

@@ -90,10 +90,10 @@ def test_memory_carries_the_past_and_only_with_a_gru(memory):
     assert torch.allclose(dist.probs[0], dist.probs[1]) == (memory == 0)
 
 
-@pytest.mark.parametrize("trace", [False, True])
-def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(trace):
+@pytest.mark.parametrize("context", [False, True])
+def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(context):
     torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8, visited_trace=trace, frame_context=trace), discrete=True)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, frame_context=context), discrete=True)
     images, missions = _frames(4)
     cells = policy.prepare(images)
     data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
@@ -216,11 +216,9 @@ def test_a_non_positive_nearest_gain_is_a_clear_error():
         MissionPolicyConfig(nearest_gain=0.0)
 
 
-def test_frame_context_and_visited_trace_need_film_and_memory():
+def test_frame_context_needs_film():
     with pytest.raises(ValueError, match="frame_context.*film"):
         MissionPolicyConfig(frame_context=True, conditioning="concat")
-    with pytest.raises(ValueError, match="visited_trace.*memory"):
-        MissionPolicyConfig(visited_trace=True, memory=0)
 
 
 @pytest.mark.parametrize("context", [False, True])
@@ -237,23 +235,40 @@ def test_with_frame_context_one_cell_changes_every_cells_scores(context):
     assert torch.equal(others[0], others[1]) == (not context)
 
 
-def test_the_visited_trace_grows_and_acting_step_by_step_equals_unrolling():
+def test_acting_step_by_step_equals_unrolling_the_episode():
     torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8, visited_trace=True), discrete=True)
-    assert policy.state_size == 8 + 4 * 100 + 1
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    assert policy.state_size == 8
     images, missions = _frames(3)
     cells = policy.prepare(images)
     steps = torch.stack([cells[[0, 1]], cells[[2, 0]], cells[[1, 1]]], dim=1)  # (2 episodes, 3 steps)
     with torch.no_grad():
         out, state = policy.unroll(steps, policy.read(missions[:2]), policy.initial_state(2))
-        hidden, traces = None, []
+        hidden = None
         for t in range(3):
             dist, hidden = policy(steps[:, t], missions[:2], hidden)
             assert torch.allclose(dist.logits, policy.distribution(out[:, t]).logits, atol=1e-5)
-            traces.append(hidden[:, 8:108])
     assert torch.allclose(hidden, state, atol=1e-6)
-    assert traces[0].sum() == 0  # one frame: nothing has moved yet
-    changed = (cells[0] != cells[2]).any(0).flatten() | (cells[2] != cells[1]).any(0).flatten()
-    assert torch.equal(traces[1][0].bool(), (cells[0] != cells[2]).any(0).flatten())
-    assert torch.equal(traces[2][0].bool(), changed)  # a running "ever changed"
-    assert torch.equal(traces[2][1].bool(), (cells[1] != cells[0]).any(0).flatten())  # frames 1, 0, 1
+
+
+def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_actions():
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    images, missions = _frames(4)
+    cells = policy.prepare(images)
+    data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
+                    starts=np.array([0, 5, 7, 12]), missions=missions[:3], games=np.full(3, 2))  # fmt: skip
+    plain = data.batch(np.arange(3))
+    slow = data.batch(np.arange(3), repeat=0.5, rng=np.random.default_rng(0))
+    assert slow[0].shape[1] > plain[0].shape[1] and slow[3] == plain[3]
+    for j in range(3):
+        real = slow[2][j]
+        assert torch.equal(slow[0][j][real], plain[0][j][plain[2][j]])  # the same states, in order ...
+        assert torch.equal(slow[1][j][real], plain[1][j][plain[2][j]])  # ... and actions, trained once
+        n = int(plain[2][j].sum())
+        filled = int(np.flatnonzero(slow[0][j].flatten(1).abs().sum(1) > 0)[-1]) + 1
+        for t in np.flatnonzero(~real[:filled].numpy()):  # a copy shows the state its action is for
+            nxt = t + int(np.argmax(real[t:].numpy()))
+            assert torch.equal(slow[0][j][t], slow[0][j][nxt])
+        assert int(real.sum()) == n
+    with pytest.raises(ValueError, match=r"repeat_states must be in \[0, 1\)"):
+        MissionBCConfig(repeat_states=1.0)

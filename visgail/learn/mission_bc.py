@@ -5,7 +5,9 @@ done once), the action taken, and per episode its mission. ``train_bc`` runs epo
 minibatches of whole episodes (episodes of similar length batched together, padding
 masked out), the recurrent state carried along each episode and cut every ``tbptt``
 steps (truncated backpropagation through time: the state goes on, its gradient stops);
-the loss is the mean negative log-likelihood of the demonstrated actions.
+the loss is the mean negative log-likelihood of the demonstrated actions. With
+``MissionBCConfig.repeat_states``, a batch shows some states more than once, the copies
+masked out: the demonstrations at varied paces.
 
 ``MissionEnvPolicy`` runs the policy in a vector env: it keeps one hidden state per
 world and zeroes it whenever that world starts an episode (``World.steps == 0``: reset,
@@ -59,12 +61,27 @@ class MissionBCConfig:
     """Steps of each DAgger rollout (finished worlds start new episodes)."""
     dagger_epochs: int = 3
     """Epochs over the aggregated data after each DAgger round."""
+    repeat_states: float = 0.0
+    """Probability that a demonstrated state is first shown 1 to 3 extra times, those
+    copies training no action (``Episodes.batch``): the demonstrations at varied paces,
+    as if the agent had paused, so that the memory cannot keep track of an episode by the
+    number of steps taken (the expert's demonstrations all go straight to each goal) and
+    has to keep it by what it has seen. Off in notebook 08's committed run. Probes at
+    0.25 (all 11 games, BC only, 20 epochs, two probes at once on 2 cores) against the
+    same seeds without it, steps relative to the expert on Games 2, 3 and 4: seed 0
+    2.74x, 1.21x, 1.84x (from 3.75x, 1.29x, 2.45x), seed 2 2.48x, 1.23x, 2.53x (from
+    3.02x, 1.27x, 2.12x); success >= 96.4% on every game (Game 4 on seed 2, from 99.4%);
+    1,042-1,044 CPU-s a run instead of 706-715, as a repeated state costs the network's
+    forward and backward pass. At 14 epochs (786 CPU-s, seed 0) it lost the gain: 3.70x,
+    1.42x, 3.48x."""
 
     def __post_init__(self) -> None:
         for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not (0 <= self.repeat_states < 1):
+            raise ValueError(f"repeat_states must be in [0, 1), got {self.repeat_states!r}")
         if not (self.lr > 0):
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
         if self.lr_schedule not in LR_SCHEDULES:
@@ -123,17 +140,28 @@ class Episodes:
             games=np.concatenate([p.games for p in parts]),
         )
 
-    def batch(self, index: np.ndarray) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list[str]]:
+    def batch(
+        self, index: np.ndarray, *, repeat: float = 0.0, rng: np.random.Generator | None = None
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list[str]]:
         """Episodes ``index`` padded to the longest: ``cells (B, T, 3, 10, 10)``,
-        ``actions (B, T[, 2])``, ``mask (B, T)`` bool, ``missions``."""
-        lengths = self.lengths[index]
-        b, t = len(index), int(lengths.max())
+        ``actions (B, T[, 2])``, ``mask (B, T)`` bool, ``missions``. With ``repeat > 0``,
+        each state is first shown 1 to 3 extra times with probability ``repeat`` (drawn
+        from ``rng``), the copies masked out (``MissionBCConfig.repeat_states``)."""
+        rows, real = [], []
+        for e in index:
+            steps = np.arange(self.starts[e], self.starts[e + 1])
+            reps = np.ones(len(steps), dtype=np.int64)
+            if repeat > 0:
+                reps += np.where(rng.random(len(steps)) < repeat, rng.integers(1, 4, len(steps)), 0)
+            rows.append(torch.from_numpy(np.repeat(steps, reps)))
+            real.append(torch.zeros(len(rows[-1]), dtype=torch.bool))
+            real[-1][np.cumsum(reps) - 1] = True
+        b, t = len(index), max(len(r) for r in rows)
         cells = self.cells.new_zeros(b, t, *self.cells.shape[1:])
         actions = self.actions.new_zeros(b, t, *self.actions.shape[1:])
         mask = torch.zeros(b, t, dtype=torch.bool)
-        for j, e in enumerate(index):
-            a, n = self.starts[e], lengths[j]
-            cells[j, :n], actions[j, :n], mask[j, :n] = self.cells[a : a + n], self.actions[a : a + n], True
+        for j, (r, m) in enumerate(zip(rows, real)):
+            cells[j, : len(r)], actions[j, : len(r)], mask[j, : len(r)] = self.cells[r], self.actions[r], m
         return cells, actions, mask, [self.missions[e] for e in index]
 
 
@@ -189,7 +217,8 @@ def train_bc(
             group["lr"] = lr
         total, count = 0.0, 0
         for index in _batches(data.lengths, config.batch_episodes, rng):
-            s, c = episode_loss(policy, *data.batch(index), config.tbptt, opt)
+            batch = data.batch(index, repeat=config.repeat_states, rng=rng)
+            s, c = episode_loss(policy, *batch, config.tbptt, opt)
             total, count = total + s, count + c
         history.append({"epoch": len(history), "phase": phase, "episodes": len(data), "samples": count,
                         "lr": lr, "train_loss": total / count})  # fmt: skip

@@ -26,8 +26,8 @@ Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
 5. [step 4's features, GRU output] -> ``visgail.learn.nets.trunk`` -> a categorical over the
    4 moves or a Gaussian over the 2-D move (``action_distribution``).
 
-Hidden state: ``(B, state_size)`` float32 (the GRU's ``memory``, then the visited trace if
-any), zeros at an episode's start (``initial_state``).
+Hidden state: ``(B, state_size)`` float32 (the GRU's ``memory``), zeros at an episode's
+start (``initial_state``).
 """
 
 from __future__ import annotations
@@ -98,18 +98,6 @@ class MissionPolicyConfig:
     colour, and on 80% (red) and 41% (green) of its own training layouts; a one-seed
     probe pair (seeds 0 and 2, all 11 games, BC only) then took 1.29x and 1.27x the
     expert's steps on Game 3, from 2.14x and 2.45x. Only with ``conditioning="film"``."""
-    visited_trace: bool = False
-    """A spatial memory beside the GRU, parameter-free: per cell, whether its colour has
-    changed between two consecutive frames of this episode, that is whether the agent
-    (the only thing that moves) has entered or left it; fed to every cell's features as a
-    sixth input. A goal's cell then looks different once visited, so Game 2's next
-    waypoint and Game 4's corner detour can be lit by the score maps themselves instead
-    of being bookkept by the GRU. Computed from the frames alone, carried in the hidden
-    state (``state_size``); ``memory=0`` (the ablation) has none. Off: in a probe (seeds
-    0 and 2, all 11 games, BC only, with ``frame_context``) it took Game 2 to 2.10x and
-    2.14x the expert's steps (from 3.75x and 3.02x) but Game 4 to 5.20x and 3.14x (from
-    2.45x and 2.12x), with 79% and 92% success there: the agent's own wandering leaves
-    traces that no demonstration shows."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -123,8 +111,6 @@ class MissionPolicyConfig:
             raise ValueError(f"anchors must be <= keypoints ({self.keypoints}), got {self.anchors!r}")
         if self.frame_context and self.conditioning != "film":
             raise ValueError(f"frame_context needs conditioning='film', got {self.conditioning!r}")
-        if self.visited_trace and self.memory == 0:
-            raise ValueError("visited_trace is memory: it needs memory >= 1 (memory=0 is the no-memory ablation)")
         if self.memory < 0:
             raise ValueError(f"memory must be >= 0 (0: no memory), got {self.memory!r}")
 
@@ -139,7 +125,7 @@ class MissionPolicy(nn.Module):
         self.act_dim = 4 if discrete else 2
         self.cells = CellKeypointEncoder(keypoints=1)  # its pooling and cell grid only
         self.register_buffer("grid", torch.stack([self.cells.grid_x, self.cells.grid_y], dim=1), persistent=False)
-        self.cell_in = nn.Linear(3 + 2 + (1 if c.visited_trace else 0), c.cell_hidden)
+        self.cell_in = nn.Linear(3 + 2, c.cell_hidden)
         self.cell_mid = nn.Linear(c.cell_hidden, c.cell_hidden)
         self.scores = nn.Linear(c.cell_hidden, c.keypoints)
         self.mission = MissionEncoder(embed=c.embed, hidden=c.mission_hidden) if c.conditioning != "none" else None
@@ -163,10 +149,8 @@ class MissionPolicy(nn.Module):
 
     @property
     def state_size(self) -> int:
-        """Width of the hidden state: the GRU's ``memory``; then, with ``visited_trace``,
-        per cell its trace (0 or 1), the last frame's ``C x 3`` cell colours and a flag
-        (1 once the episode has a last frame)."""
-        return self.config.memory + (4 * self.grid.shape[0] + 1 if self.config.visited_trace else 0)
+        """Width of the hidden state: the GRU's ``memory``."""
+        return self.config.memory
 
     def initial_state(self, batch: int) -> torch.Tensor:
         """``(batch, state_size)`` zeros: the hidden state at an episode's start."""
@@ -181,27 +165,20 @@ class MissionPolicy(nn.Module):
         n = cells.shape[0]
         return torch.cat([cells.flatten(2).transpose(1, 2), self.grid.expand(n, -1, -1)], dim=2)
 
-    def score_maps(
-        self, cells: torch.Tensor, mission: torch.Tensor | None, visited: torch.Tensor | None = None
-    ) -> torch.Tensor:
-        """``(N, 3, 10, 10)`` prepared frames, ``(N, mission_hidden)`` mission features (or
-        None) and, with ``visited_trace``, ``(N, C)`` visited traces -> ``(N, keypoints, C)``
-        raw per-cell scores of the score maps (steps 1-3 before the softmaxes)."""
-        x = self.cell_inputs(cells)
-        if self.config.visited_trace:
-            x = torch.cat([x, visited.unsqueeze(2)], dim=2)  # (N, C, 6)
-        h = self.cell_mid(F.leaky_relu(self.cell_in(x)))  # (N, C, cell_hidden)
+    def score_maps(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames and ``(N, mission_hidden)`` mission features (or
+        None) -> ``(N, keypoints, C)`` raw per-cell scores of the score maps (steps 1-3
+        before the softmaxes)."""
+        h = self.cell_mid(F.leaky_relu(self.cell_in(self.cell_inputs(cells))))  # (N, C, cell_hidden)
         if self.film is not None:
             context = torch.cat([mission, h.amax(1)], dim=1) if self.config.frame_context else mission
             gamma, beta = self.film(context).unsqueeze(1).chunk(2, dim=2)
             h = h * (1.0 + gamma) + beta
         return self.scores(F.leaky_relu(h)).transpose(1, 2).contiguous()
 
-    def frame_features(
-        self, cells: torch.Tensor, mission: torch.Tensor | None, visited: torch.Tensor | None = None
-    ) -> torch.Tensor:
+    def frame_features(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
         """``score_maps``'s inputs -> ``(N, mix_hidden)``: steps 1-4 before the memory."""
-        raw = self.score_maps(cells, mission, visited)  # (N, K, C)
+        raw = self.score_maps(cells, mission)  # (N, K, C)
         c = self.config
         logits = _standardise(raw) if c.normalise_maps else raw
         maps, _ = map_features(logits, self.grid, c.nearest_beta, c.anchors, nearest_gain=c.nearest_gain)
@@ -214,25 +191,11 @@ class MissionPolicy(nn.Module):
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``T`` consecutive steps of ``B`` episodes: ``(B, T, 3, 10, 10)`` prepared frames,
         ``(B, mission_hidden)`` mission features (or None) and the ``(B, state_size)`` state
-        before them -> ``(B, T, act_dim)`` head outputs and the state after them. The
-        visited trace at step ``t`` covers steps ``0..t`` (the current cell included)."""
+        before them -> ``(B, T, act_dim)`` head outputs and the state after them."""
         b, t = cells.shape[:2]
-        frames = cells.flatten(0, 1)
         m = None if mission is None else mission.repeat_interleave(t, dim=0)
-        mem, c = self.config.memory, self.grid.shape[0]
-        gru, visited = hidden[:, :mem], None
-        if self.config.visited_trace:
-            colours = cells.flatten(3).transpose(2, 3)  # (B, T, C, 3)
-            last = torch.cat([hidden[:, None, mem + c : mem + 4 * c].view(b, 1, c, 3), colours[:, :-1]], dim=1)
-            known = torch.cat([hidden[:, None, -1:] > 0, torch.ones(b, t - 1, 1, dtype=torch.bool)], dim=1)
-            moved = ((colours != last).any(-1) & known).float()  # (B, T, C): the agent came or went
-            trace = torch.maximum(moved.cummax(1).values, hidden[:, None, mem : mem + c])
-            visited = trace.flatten(0, 1)
-        feats = self.frame_features(frames, m, visited).view(b, t, -1)
-        out, gru = self.decide(feats, gru)
-        if visited is None:
-            return out, gru
-        return out, torch.cat([gru, trace[:, -1], colours[:, -1].flatten(1), torch.ones(b, 1)], dim=1)
+        feats = self.frame_features(cells.flatten(0, 1), m).view(b, t, -1)
+        return self.decide(feats, hidden)
 
     def decide(self, feats: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(B, T, mix_hidden)`` features of ``T`` consecutive steps and ``(B, memory)``

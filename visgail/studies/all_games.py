@@ -290,6 +290,9 @@ def _save(policy: MissionPolicy, variant: str, save_dir: str | None, name: str) 
 LEGACY_CONFIG: dict = {"nearest_gain": 1.0, "frame_context": False}
 """``MissionPolicyConfig`` fields added after weights were first saved, at the values those
 weights were trained with (``load_mission_policy`` fills a file's missing fields from it)."""
+REMOVED_FIELDS: dict = {"visited_trace": False}
+"""``MissionPolicyConfig`` fields since removed, at the only value the network still
+builds (files saved with another value cannot be loaded)."""
 
 
 def load_mission_policy(path: str | Path) -> MissionPolicy:
@@ -297,6 +300,10 @@ def load_mission_policy(path: str | Path) -> MissionPolicy:
     loading; ``visgail.learn.checkpoint.CheckpointError`` for a foreign or damaged file)."""
     ckpt = load_checkpoint(path, expect_kind="mission_policy")
     config = LEGACY_CONFIG | ckpt.config  # files from before a field were trained without it
+    for name, value in REMOVED_FIELDS.items():
+        saved = config.pop(name, value)
+        if saved != value:
+            raise ValueError(f"{path}: saved with {name}={saved!r}, a field removed since: only {name}={value!r} loads")
     policy = MissionPolicy(config_from_dict(MissionPolicyConfig, config), discrete=bool(ckpt.state["discrete"]))
     policy.load_state_dict(ckpt.state["state_dict"])
     return policy.eval()
