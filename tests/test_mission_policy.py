@@ -272,3 +272,5 @@ def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_ac
         assert int(real.sum()) == n
     with pytest.raises(ValueError, match=r"repeat_states must be in \[0, 1\)"):
         MissionBCConfig(repeat_states=1.0)
+    with pytest.raises(ValueError, match="repeat=0.5 needs rng"):
+        data.batch(np.arange(3), repeat=0.5)

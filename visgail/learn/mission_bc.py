@@ -67,13 +67,14 @@ class MissionBCConfig:
     as if the agent had paused, so that the memory cannot keep track of an episode by the
     number of steps taken (the expert's demonstrations all go straight to each goal) and
     has to keep it by what it has seen. Off in notebook 08's committed run. Probes at
-    0.25 (all 11 games, BC only, 20 epochs, two probes at once on 2 cores) against the
-    same seeds without it, steps relative to the expert on Games 2, 3 and 4: seed 0
-    2.74x, 1.21x, 1.84x (from 3.75x, 1.29x, 2.45x), seed 2 2.48x, 1.23x, 2.53x (from
-    3.02x, 1.27x, 2.12x); success >= 96.4% on every game (Game 4 on seed 2, from 99.4%);
-    1,042-1,044 CPU-s a run instead of 706-715, as a repeated state costs the network's
-    forward and backward pass. At 14 epochs (786 CPU-s, seed 0) it lost the gain: 3.70x,
-    1.42x, 3.48x."""
+    0.25 (all 11 games, BC only, 20 epochs, two probes at once on 2 cores) on seeds 0, 1,
+    2 and 4, against the committed run's BC on the same seeds (bit-identical without it),
+    steps relative to the expert: Game 2 2.74, 3.21, 2.48, 2.53x (from 3.75, 5.97, 3.02,
+    2.73x), Game 3 1.21, 1.02, 1.23, 1.21x (1.29, 1.60, 1.27, 1.17x), Game 4 1.84, 1.30,
+    2.53, 1.52x (2.45, 2.84, 2.12, 1.84x); success >= 96.4% on every game and seed (Game 2
+    on seed 1 97.6%, from 86.6%); Game 8 on seed 4 1.41x (1.03x); 1,042-1,208 CPU-s a run
+    instead of 706-715, as a repeated state costs the network's forward and backward pass.
+    At 14 epochs (786 CPU-s, seed 0) the gain was gone: 3.70x, 1.42x, 3.48x."""
 
     def __post_init__(self) -> None:
         for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):
@@ -147,6 +148,8 @@ class Episodes:
         ``actions (B, T[, 2])``, ``mask (B, T)`` bool, ``missions``. With ``repeat > 0``,
         each state is first shown 1 to 3 extra times with probability ``repeat`` (drawn
         from ``rng``), the copies masked out (``MissionBCConfig.repeat_states``)."""
+        if repeat > 0 and rng is None:
+            raise ValueError(f"repeat={repeat!r} needs rng, the generator the repeats are drawn from")
         rows, real = [], []
         for e in index:
             steps = np.arange(self.starts[e], self.starts[e + 1])
