@@ -238,7 +238,7 @@ def test_with_frame_context_one_cell_changes_every_cells_scores(context):
 def test_acting_step_by_step_equals_unrolling_the_episode():
     torch.manual_seed(0)
     policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
-    assert policy.state_size == 8
+    assert policy.initial_state(2).shape == (2, 8)
     images, missions = _frames(3)
     cells = policy.prepare(images)
     steps = torch.stack([cells[[0, 1]], cells[[2, 0]], cells[[1, 1]]], dim=1)  # (2 episodes, 3 steps)

@@ -26,8 +26,7 @@ Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
 5. [step 4's features, GRU output] -> ``visgail.learn.nets.trunk`` -> a categorical over the
    4 moves or a Gaussian over the 2-D move (``action_distribution``).
 
-Hidden state: ``(B, state_size)`` float32 (the GRU's ``memory``), zeros at an episode's
-start (``initial_state``).
+Hidden state: ``(B, memory)`` float32, zeros at an episode's start (``initial_state``).
 """
 
 from __future__ import annotations
@@ -147,14 +146,9 @@ class MissionPolicy(nn.Module):
         """``(N, 53, 53, 3)`` uint8 -> ``(N, 3, 10, 10)`` cell colours (parameter-free)."""
         return self.cells.prepare(images)
 
-    @property
-    def state_size(self) -> int:
-        """Width of the hidden state: the GRU's ``memory``."""
-        return self.config.memory
-
     def initial_state(self, batch: int) -> torch.Tensor:
-        """``(batch, state_size)`` zeros: the hidden state at an episode's start."""
-        return torch.zeros(batch, self.state_size)
+        """``(batch, memory)`` zeros: the hidden state at an episode's start."""
+        return torch.zeros(batch, self.config.memory)
 
     def read(self, missions: Sequence[str]) -> torch.Tensor | None:
         """``(B, mission_hidden)`` mission features, or None when the policy reads none."""
@@ -190,7 +184,7 @@ class MissionPolicy(nn.Module):
         self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``T`` consecutive steps of ``B`` episodes: ``(B, T, 3, 10, 10)`` prepared frames,
-        ``(B, mission_hidden)`` mission features (or None) and the ``(B, state_size)`` state
+        ``(B, mission_hidden)`` mission features (or None) and the ``(B, memory)`` state
         before them -> ``(B, T, act_dim)`` head outputs and the state after them."""
         b, t = cells.shape[:2]
         m = None if mission is None else mission.repeat_interleave(t, dim=0)
@@ -222,8 +216,8 @@ class MissionPolicy(nn.Module):
             raise ValueError(f"missions must be a sequence of {b} strings, one per image, got {got}")
         if hidden is None:
             hidden = self.initial_state(b)
-        if tuple(hidden.shape) != (b, self.state_size):
-            raise ValueError(f"hidden must have shape ({b}, {self.state_size}), got {tuple(hidden.shape)}")
+        if tuple(hidden.shape) != (b, self.config.memory):
+            raise ValueError(f"hidden must have shape ({b}, {self.config.memory}), got {tuple(hidden.shape)}")
         cells = images if self.cells.is_prepared(images) else self.prepare(images)
         out, hidden = self.unroll(cells.unsqueeze(1), self.read(missions), hidden)
         return self.distribution(out[:, 0]), hidden
