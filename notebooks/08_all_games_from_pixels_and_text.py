@@ -31,10 +31,10 @@
 #   (`visgail.learn.keypoints.map_features`). Two fixes found by looking at failed episodes:
 #   the frame context lets a map light the goal that Game 3's indicator names (conditioned on
 #   the mission alone, the agent went to Goal0 first on 60% of layouts whatever the colour:
-#   1.84x the expert's steps in the run before this one, 1.27x in this one), and the
+#   1.84x the expert's steps without the frame context, 1.27x with it), and the
 #   nearest-instance softmax multiplies the standardised scores by `nearest_gain` = 5 (at 1
 #   an instance more than 1.6 to 3.3 cells from the agent was not seen, and Game 9's agent
-#   headed for the centroid of its tiles: 2.35x two runs ago, 1.45x in the last, 1.08x now);
+#   headed for the centroid of its tiles: 2.35x at gain 1, 1.45x at 5);
 # - memory: a 16-wide GRU over time steps, zeroed at every episode start, for what the frame
 #   does not show (Game 2's goals visited so far, Game 4's corner).
 #
@@ -43,7 +43,15 @@
 # the mission text transformed with it ("left" <-> "right" and "left" <-> "up", "north" <->
 # "south" and "west" <-> "north", Game 6's offsets, Game 7's corner, Game 8's cell;
 # `visgail.learn.augment.mirror_augment` with `transpose=True`): 8,800 episodes. BC on whole
-# episodes with truncated backpropagation through time (`visgail.learn.mission_bc`). The
+# episodes with truncated backpropagation through time (`visgail.learn.mission_bc`), the
+# demonstrations at varied paces: each state is first shown 1 to 3 extra times with
+# probability 0.25, the copies masked out of the loss (`MissionBCConfig.repeat_states`).
+# The expert's demonstrations all go straight to each goal, so without it the memory learned
+# to keep Game 2's progress by the number of steps taken (a probe that read the goals
+# visited from the memory said "both visited" on all 33 unfinished episodes at step 100,
+# while 15 had not); with it, the previous committed run's Game 2 went from 3.71x the
+# expert's steps to 2.85x, Game 4 from 2.26x to 1.70x and Game 3 from 1.27x to 1.17x,
+# every seed at 96.4% success or more on every game, at 1.3-1.6 times the CPU time. The
 # DAgger row continues the same agent for one round of expert labels on its own rollouts and
 # counts those labels as expert queries.
 #
@@ -123,12 +131,12 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # %% [markdown]
 # ## Which runs get how many seeds
 #
-# One run (BC on 8,800 episodes, evaluation on 11 x 500 layouts, held-out sets, and for the
-# agent one DAgger round with its evaluation) costs 14 to 15 core-minutes for the agent
-# (851-872 CPU-s) and 10 to 13 for an ablation (573-771 CPU-s) at 20 BC epochs, on the
-# machine this notebook's committed run used (an AMD EPYC with AVX2, no AVX-512 or AMX);
-# an Intel Xeon without AMX took 1,358-1,430 CPU-s for the agent's runs (README). **5 seeds:**
-# the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
+# One run (BC on 8,800 episodes at varied paces, evaluation on 11 x 500 layouts, held-out
+# sets, and for the agent one DAgger round with its evaluation) costs 19 to 23 core-minutes
+# for the agent (1,158-1,369 CPU-s) and 14 to 18 for an ablation (845-1,068 CPU-s) at 20
+# BC epochs, on the machine this notebook's committed run used (an AMD EPYC with AVX2, no
+# AVX-512 or AMX); without the varied paces they were 851-872 and 573-771 CPU-s there.
+# **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
 # adds 5 with continuous moves). **2 seeds, discrete:** each ablation (6 runs), enough to
 # see a game fall apart, not to rank close variants; the issue asks for 5.
 

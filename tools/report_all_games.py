@@ -22,11 +22,18 @@ def section_08(rep: Report, res: dict) -> None:
     seeds, tables = res["seeds"], res["per_game_by_action_type"]
     budget = res["config"]["budget"]
     images = "images under the square's 8 symmetries" if budget.get("transpose") else "mirror images"
+    repeat = budget["bc"].get("repeat_states", 0.0)
+    paces = (
+        f" (each demonstrated state shown 1-3 extra times with probability {repeat:g}, the copies masked out of "
+        "the loss, so that the memory sees each episode at varied paces)"
+        if repeat
+        else ""
+    )
     rep.add(
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
         f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
-        f"(the mission text transformed with them), BC for {budget['bc']['epochs']} epochs, "
+        f"(the mission text transformed with them), BC for {budget['bc']['epochs']} epochs{paces}, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )
     rep.figure("08_per_game.png", "Success and steps relative to the expert per game, without and with DAgger")

@@ -66,15 +66,15 @@ class MissionBCConfig:
     copies training no action (``Episodes.batch``): the demonstrations at varied paces,
     as if the agent had paused, so that the memory cannot keep track of an episode by the
     number of steps taken (the expert's demonstrations all go straight to each goal) and
-    has to keep it by what it has seen. Off in notebook 08's committed run. Probes at
-    0.25 (all 11 games, BC only, 20 epochs, two probes at once on 2 cores) on seeds 0, 1,
-    2 and 4, against the committed run's BC on the same seeds (bit-identical without it),
-    steps relative to the expert: Game 2 2.74, 3.21, 2.48, 2.53x (from 3.75, 5.97, 3.02,
-    2.73x), Game 3 1.21, 1.02, 1.23, 1.21x (1.29, 1.60, 1.27, 1.17x), Game 4 1.84, 1.30,
-    2.53, 1.52x (2.45, 2.84, 2.12, 1.84x); success >= 96.4% on every game and seed (Game 2
-    on seed 1 97.6%, from 86.6%); Game 8 on seed 4 1.41x (1.03x); 1,042-1,208 CPU-s a run
-    instead of 706-715, as a repeated state costs the network's forward and backward pass.
-    At 14 epochs (786 CPU-s, seed 0) the gain was gone: 3.70x, 1.42x, 3.48x."""
+    has to keep it by what it has seen. Off by default (notebook 07's recurrent BC agent
+    trains without it); notebook 08's committed run uses 0.25
+    (``visgail.studies.all_games.BUDGETS["full"]``). There, against the run before it
+    without it (5 seeds, steps relative to the expert on the seed means): Game 2 2.85x
+    (from 3.71x), Game 4 1.70x (2.26x), Game 3 1.17x (1.27x), Game 8 1.09x (1.06x); every
+    game and seed at 96.4% success or more; 1,158-1,369 CPU-s a run of the agent instead of
+    851-872, as a repeated state costs the network's forward and backward pass. At 14
+    epochs (a probe on seed 0, about the CPU cost of 20 without it) the gain was gone:
+    3.70x, 1.42x, 3.48x."""
 
     def __post_init__(self) -> None:
         for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):

@@ -147,8 +147,9 @@ class AllGamesBudget:
 BUDGETS: dict[str, AllGamesBudget] = {
     # 8 symmetries at 20 epochs: at 10 the loss was still falling and Games 2 and 4 stayed
     # below 95% (88.2%, 89.6%); a one-seed probe at 20 put every game at >= 95%. 2 DAgger
-    # epochs over the larger set
-    "full": AllGamesBudget(bc=MissionBCConfig(epochs=20, dagger_epochs=2)),
+    # epochs over the larger set. Each demonstrated state is shown 1-3 extra times with
+    # probability 0.25 (MissionBCConfig.repeat_states), so the memory cannot count goals by time
+    "full": AllGamesBudget(bc=MissionBCConfig(epochs=20, dagger_epochs=2, repeat_states=0.25)),
     "quick": AllGamesBudget(
         n_demos=5,
         n_eval=8,
