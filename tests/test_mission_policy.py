@@ -12,6 +12,7 @@ from visgail.env.games import CORNERS, GAME_CLASSES, get_game
 from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
 from visgail.learn.mission_bc import (
+    EpisodeBatch,
     Episodes,
     MissionBCConfig,
     MissionEnvPolicy,
@@ -99,10 +100,10 @@ def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(context):
     data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
                     starts=np.array([0, 5, 7, 12]), missions=missions[:3], games=np.full(3, 2))  # fmt: skip
     batch = data.batch(np.arange(3))
-    assert batch[2].sum() == 12 and batch[0].shape[:2] == (3, 5)
+    assert batch.mask.sum() == 12 and batch.cells.shape[:2] == (3, 5) and batch.steps is None
     with torch.no_grad():
-        whole = episode_loss(policy, *batch, tbptt=32)
-        cut = episode_loss(policy, *batch, tbptt=2)
+        whole = episode_loss(policy, batch, tbptt=32)
+        cut = episode_loss(policy, batch, tbptt=2)
     assert whole[1] == cut[1] == 12
     assert whole[0] == pytest.approx(cut[0], rel=1e-5)
 
@@ -259,17 +260,26 @@ def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_ac
                     starts=np.array([0, 5, 7, 12]), missions=missions[:3], games=np.full(3, 2))  # fmt: skip
     plain = data.batch(np.arange(3))
     slow = data.batch(np.arange(3), repeat=0.5, rng=np.random.default_rng(0))
-    assert slow[0].shape[1] > plain[0].shape[1] and slow[3] == plain[3]
+    assert torch.equal(slow.cells, plain.cells) and slow.missions == plain.missions  # each state stored once
+    assert slow.steps.shape == slow.mask.shape and slow.mask.shape[1] > plain.mask.shape[1]
+    shown = slow.cells[torch.arange(3)[:, None], slow.steps]  # (3, T, ...) the frame of every step
     for j in range(3):
-        real = slow[2][j]
-        assert torch.equal(slow[0][j][real], plain[0][j][plain[2][j]])  # the same states, in order ...
-        assert torch.equal(slow[1][j][real], plain[1][j][plain[2][j]])  # ... and actions, trained once
-        n = int(plain[2][j].sum())
-        filled = int(np.flatnonzero(slow[0][j].flatten(1).abs().sum(1) > 0)[-1]) + 1
-        for t in np.flatnonzero(~real[:filled].numpy()):  # a copy shows the state its action is for
-            nxt = t + int(np.argmax(real[t:].numpy()))
-            assert torch.equal(slow[0][j][t], slow[0][j][nxt])
+        real, n = slow.mask[j], int(plain.mask[j].sum())
         assert int(real.sum()) == n
+        assert torch.equal(shown[j][real], plain.cells[j][:n])  # the same states, in order ...
+        assert torch.equal(slow.actions[j][real], plain.actions[j][plain.mask[j]])  # ... and actions, trained once
+        last = int(np.flatnonzero(real.numpy())[-1])
+        for t in np.flatnonzero(~real[:last].numpy()):  # a copy shows the state its action is for
+            assert slow.steps[j, t] == slow.steps[j, t + int(np.argmax(real[t:].numpy()))]
+    # Stored once or shown frame by frame, the loss is the same, whole or cut into chunks.
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    framewise = EpisodeBatch(shown, None, slow.actions, slow.mask, slow.missions)
+    with torch.no_grad():
+        ref = episode_loss(policy, framewise, tbptt=32)
+        for tbptt in (32, 3):
+            got = episode_loss(policy, slow, tbptt=tbptt)
+            assert got[1] == ref[1] == 12 and got[0] == pytest.approx(ref[0], rel=1e-5)
     with pytest.raises(ValueError, match=r"repeat_states must be in \[0, 1\)"):
         MissionBCConfig(repeat_states=1.0)
     with pytest.raises(ValueError, match="repeat=0.5 needs rng"):

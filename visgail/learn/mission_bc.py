@@ -7,7 +7,9 @@ masked out), the recurrent state carried along each episode and cut every ``tbpt
 steps (truncated backpropagation through time: the state goes on, its gradient stops);
 the loss is the mean negative log-likelihood of the demonstrated actions. With
 ``MissionBCConfig.repeat_states``, a batch shows some states more than once, the copies
-masked out: the demonstrations at varied paces.
+masked out: the demonstrations at varied paces. A batch stores each state once
+(``EpisodeBatch``), and the network's per-frame layers see it once however often it is
+shown (``MissionPolicy.unroll``'s ``steps``); only the memory steps through the copies.
 
 ``MissionEnvPolicy`` runs the policy in a vector env: it keeps one hidden state per
 world and zeroes it whenever that world starts an episode (``World.steps == 0``: reset,
@@ -21,6 +23,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import gymnasium as gym
 import numpy as np
@@ -141,31 +144,50 @@ class Episodes:
             games=np.concatenate([p.games for p in parts]),
         )
 
-    def batch(
-        self, index: np.ndarray, *, repeat: float = 0.0, rng: np.random.Generator | None = None
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, list[str]]:
-        """Episodes ``index`` padded to the longest: ``cells (B, T, 3, 10, 10)``,
-        ``actions (B, T[, 2])``, ``mask (B, T)`` bool, ``missions``. With ``repeat > 0``,
-        each state is first shown 1 to 3 extra times with probability ``repeat`` (drawn
-        from ``rng``), the copies masked out (``MissionBCConfig.repeat_states``)."""
+    def batch(self, index: np.ndarray, *, repeat: float = 0.0, rng: np.random.Generator | None = None) -> EpisodeBatch:
+        """Episodes ``index`` as an ``EpisodeBatch``, padded to the longest. With
+        ``repeat > 0``, each state is first shown 1 to 3 extra times with probability
+        ``repeat`` (drawn from ``rng``), the copies masked out
+        (``MissionBCConfig.repeat_states``); a repeated state is stored once and shown
+        through ``EpisodeBatch.steps``."""
         if repeat > 0 and rng is None:
             raise ValueError(f"repeat={repeat!r} needs rng, the generator the repeats are drawn from")
-        rows, real = [], []
-        for e in index:
-            steps = np.arange(self.starts[e], self.starts[e + 1])
-            reps = np.ones(len(steps), dtype=np.int64)
-            if repeat > 0:
-                reps += np.where(rng.random(len(steps)) < repeat, rng.integers(1, 4, len(steps)), 0)
-            rows.append(torch.from_numpy(np.repeat(steps, reps)))
-            real.append(torch.zeros(len(rows[-1]), dtype=torch.bool))
-            real[-1][np.cumsum(reps) - 1] = True
-        b, t = len(index), max(len(r) for r in rows)
-        cells = self.cells.new_zeros(b, t, *self.cells.shape[1:])
+        lengths = self.lengths[index]
+        b, s = len(index), int(lengths.max())
+        cells = self.cells.new_zeros(b, s, *self.cells.shape[1:])
+        for j, e in enumerate(index):
+            cells[j, : lengths[j]] = self.cells[self.starts[e] : self.starts[e + 1]]
+        reps = [np.ones(n, dtype=np.int64) for n in lengths]
+        if repeat > 0:
+            reps = [r + np.where(rng.random(len(r)) < repeat, rng.integers(1, 4, len(r)), 0) for r in reps]
+        t = max(int(r.sum()) for r in reps)
+        steps = torch.zeros(b, t, dtype=torch.int64)
         actions = self.actions.new_zeros(b, t, *self.actions.shape[1:])
         mask = torch.zeros(b, t, dtype=torch.bool)
-        for j, (r, m) in enumerate(zip(rows, real)):
-            cells[j, : len(r)], actions[j, : len(r)], mask[j, : len(r)] = self.cells[r], self.actions[r], m
-        return cells, actions, mask, [self.missions[e] for e in index]
+        for j, (e, r) in enumerate(zip(index, reps)):
+            shown = np.repeat(np.arange(len(r)), r)
+            steps[j, : len(shown)] = torch.from_numpy(shown)
+            steps[j, len(shown) :] = torch.arange(len(r), len(r) + t - len(shown)).clamp(max=s - 1)
+            actions[j, : len(shown)] = self.actions[self.starts[e] + shown]
+            mask[j, np.cumsum(r) - 1] = True
+        return EpisodeBatch(cells, None if repeat == 0 else steps, actions, mask, [self.missions[e] for e in index])
+
+
+class EpisodeBatch(NamedTuple):
+    """A padded batch of ``B`` episodes (``Episodes.batch``), ``T`` time steps each.
+
+    ``cells`` ``(B, S, 3, 10, 10)``: each episode's states once, in order, zero frames
+    after its last (``S``: the longest episode); ``steps`` ``(B, T)`` int64: the state
+    step ``t`` shows (``cells[b, steps[b, t]]``; padded steps go on through the padding
+    frames), or None when every step shows the next state (``T == S``); ``actions``
+    ``(B, T[, 2])``; ``mask`` ``(B, T)`` bool: the steps whose action is trained (not a
+    repeat, not padding); ``missions``: ``B`` strings."""
+
+    cells: torch.Tensor
+    steps: torch.Tensor | None
+    actions: torch.Tensor
+    mask: torch.Tensor
+    missions: list[str]
 
 
 def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[np.ndarray]:
@@ -175,25 +197,29 @@ def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[n
     return [batches[i] for i in rng.permutation(len(batches))]
 
 
-def episode_loss(policy: MissionPolicy, cells, actions, mask, missions, tbptt: int, opt=None) -> tuple[float, int]:
-    """Mean negative log-likelihood of a padded batch, in chunks of ``tbptt`` steps (an
-    Adam step per chunk when ``opt`` is given). Returns (summed NLL, valid steps)."""
-    b, t = mask.shape
+def episode_loss(policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=None) -> tuple[float, int]:
+    """Mean negative log-likelihood of ``batch``'s trained steps, in chunks of ``tbptt``
+    time steps (an Adam step per chunk when ``opt`` is given). Returns (summed NLL,
+    trained steps)."""
+    b, t = batch.mask.shape
     hidden = policy.initial_state(b)
-    mission = policy.read(missions)
-    total, count = 0.0, int(mask.sum())
+    mission = policy.read(batch.missions)
+    total, count = 0.0, int(batch.mask.sum())
     for a in range(0, t, tbptt):
         z = min(a + tbptt, t)
-        out, hidden = policy.unroll(cells[:, a:z], mission, hidden)
-        nll = -policy.distribution(out).log_prob(actions[:, a:z])  # (B, chunk)
-        loss = (nll * mask[:, a:z]).sum() / count
+        if batch.steps is None:
+            out, hidden = policy.unroll(batch.cells[:, a:z], mission, hidden)
+        else:
+            out, hidden = policy.unroll(batch.cells, mission, hidden, steps=batch.steps[:, a:z])
+        nll = -policy.distribution(out).log_prob(batch.actions[:, a:z])  # (B, chunk)
+        loss = (nll * batch.mask[:, a:z]).sum() / count
         if opt is not None:
             opt.zero_grad(set_to_none=True)
             loss.backward()
             opt.step()
             hidden = hidden.detach()
             if mission is not None and a + tbptt < t:
-                mission = policy.read(missions)  # its graph was freed by the step
+                mission = policy.read(batch.missions)  # its graph was freed by the step
         total += float(loss.detach()) * count
     return total, count
 
@@ -221,7 +247,7 @@ def train_bc(
         total, count = 0.0, 0
         for index in _batches(data.lengths, config.batch_episodes, rng):
             batch = data.batch(index, repeat=config.repeat_states, rng=rng)
-            s, c = episode_loss(policy, *batch, config.tbptt, opt)
+            s, c = episode_loss(policy, batch, config.tbptt, opt)
             total, count = total + s, count + c
         history.append({"epoch": len(history), "phase": phase, "episodes": len(data), "samples": count,
                         "lr": lr, "train_loss": total / count})  # fmt: skip

@@ -181,14 +181,31 @@ class MissionPolicy(nn.Module):
         return self.mix(torch.cat(feats, dim=1))
 
     def unroll(
-        self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor
+        self,
+        cells: torch.Tensor,
+        mission: torch.Tensor | None,
+        hidden: torch.Tensor,
+        *,
+        steps: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``T`` consecutive steps of ``B`` episodes: ``(B, T, 3, 10, 10)`` prepared frames,
         ``(B, mission_hidden)`` mission features (or None) and the ``(B, memory)`` state
-        before them -> ``(B, T, act_dim)`` head outputs and the state after them."""
-        b, t = cells.shape[:2]
-        m = None if mission is None else mission.repeat_interleave(t, dim=0)
-        feats = self.frame_features(cells.flatten(0, 1), m).view(b, t, -1)
+        before them -> ``(B, T, act_dim)`` head outputs and the state after them.
+
+        With ``steps`` ``(B, T)`` int64, ``cells`` ``(B, S, 3, 10, 10)`` holds each episode's
+        states and step ``t`` of episode ``b`` shows ``cells[b, steps[b, t]]``: a state
+        shown at several steps (``visgail.learn.mission_bc.EpisodeBatch``) goes through
+        steps 1-4 once, and a state no step shows not at all."""
+        b = cells.shape[0]
+        if steps is None:
+            t = cells.shape[1]
+            m = None if mission is None else mission.repeat_interleave(t, dim=0)
+            feats = self.frame_features(cells.flatten(0, 1), m).view(b, t, -1)
+        else:
+            s = cells.shape[1]
+            rows, shown = torch.unique(torch.arange(b)[:, None] * s + steps, return_inverse=True)  # (R,), (B, T)
+            m = None if mission is None else mission[rows // s]
+            feats = self.frame_features(cells.flatten(0, 1)[rows], m)[shown]
         return self.decide(feats, hidden)
 
     def decide(self, feats: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
