@@ -49,9 +49,14 @@
 # The expert's demonstrations all go straight to each goal, so without it the memory learned
 # to keep Game 2's progress by the number of steps taken (a probe that read the goals
 # visited from the memory said "both visited" on all 33 unfinished episodes at step 100,
-# while 15 had not); with it, the previous committed run's Game 2 went from 3.71x the
-# expert's steps to 2.85x, Game 4 from 2.26x to 1.70x and Game 3 from 1.27x to 1.17x,
-# every seed at 96.4% success or more on every game, at 1.3-1.6 times the CPU time. The
+# while 15 had not); with it, the 2026-12-20 run's Game 2 went from 3.71x the expert's
+# steps to 2.85x, Game 4 from 2.26x to 1.70x and Game 3 from 1.27x to 1.17x. A repeated
+# state goes through the per-frame layers once (`EpisodeBatch`); only the memory steps
+# through its copies. Computing it once per state instead of at each showing changed only
+# the order of the gradient sums, and the rerun (this notebook's committed run) landed
+# elsewhere: Game 2 3.21x, Game 4 1.85x, Game 3 1.24x, seed 0 below 95% success on Games
+# 2, 4 and 6 (the README's notebook 08 section has the seed-by-seed comparison). Read the
+# intervals below as one draw of where 20 epochs at a constant learning rate end. The
 # DAgger row continues the same agent for one round of expert labels on its own rollouts and
 # counts those labels as expert queries.
 #
@@ -132,10 +137,11 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes at varied paces, evaluation on 11 x 500 layouts, held-out
-# sets, and for the agent one DAgger round with its evaluation) costs 19 to 23 core-minutes
-# for the agent (1,158-1,369 CPU-s) and 14 to 18 for an ablation (845-1,068 CPU-s) at 20
-# BC epochs, on the machine this notebook's committed run used (an AMD EPYC with AVX2, no
-# AVX-512 or AMX); without the varied paces they were 851-872 and 573-771 CPU-s there.
+# sets, and for the agent one DAgger round with its evaluation) costs 14 to 15 core-minutes
+# for the agent (845-914 CPU-s) and 10 to 13 for an ablation (621-773 CPU-s) at 20 BC
+# epochs, on the machine this notebook's committed run used (an AMD EPYC with AVX2, no
+# AVX-512 or AMX); with each repeated state computed at each showing they were 1,158-1,369
+# and 845-1,068 CPU-s there, and without the varied paces 851-872 and 573-771.
 # **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
 # adds 5 with continuous moves). **2 seeds, discrete:** each ablation (6 runs), enough to
 # see a game fall apart, not to rank close variants; the issue asks for 5.

@@ -91,6 +91,18 @@ def test_bench_train_writes_its_json(tmp_path):
     assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]
 
 
+def test_bench_mission_bc_writes_its_json(tmp_path):
+    out = tmp_path / "mission_bc.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_mission_bc.py"), "--demos", "5", "--blocks", "1",
+           "--block", "4", "--out", str(out)]  # fmt: skip
+    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+    data = json.loads(out.read_text())
+    frames = data["frames_through_network_per_batch"]
+    assert 0 < frames["once"] < frames["framewise"]  # repeated states are computed once
+    assert data["speedup"] > 0 and len(data["ms_per_batch"]["once"]) == 1
+    assert data["setting"]["repeat_states"] == 0.25
+
+
 def test_bench_budget_builds_the_paper_configs_and_its_json_adds_up():
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import bench_budget
