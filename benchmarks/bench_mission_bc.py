@@ -31,26 +31,18 @@ import torch
 
 from visgail.atomic import atomic_write
 from visgail.learn.mission_bc import EpisodeBatch, Episodes, _batches, episode_loss
-from visgail.learn.mission_policy import MissionPolicy
+from visgail.learn.mission_policy import MissionPolicy, distinct_states
 from visgail.studies.all_games import ALL_GAMES, BUDGETS, VARIANTS, demonstrations
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "results" / "mission_bc.json"
 
 
-def framewise(batch: EpisodeBatch) -> EpisodeBatch:
-    """``batch`` with every step's frame stored (``steps=None``): each showing computed."""
-    if batch.steps is None:
-        return batch
-    shown = batch.cells[torch.arange(len(batch.missions))[:, None], batch.steps]
-    return EpisodeBatch(shown, None, batch.actions, batch.mask, batch.missions)
-
-
 def stored_frames(batch: EpisodeBatch) -> int:
     """Frames ``batch`` sends through the per-frame layers when stored once."""
     if batch.steps is None:
         return int(batch.mask.numel())
-    return len(torch.unique(torch.arange(len(batch.missions))[:, None] * batch.cells.shape[1] + batch.steps))
+    return len(distinct_states(batch.steps, batch.cells.shape[1])[0])
 
 
 def measure(demos: int, blocks: int, block: int, seed: int = 0) -> dict:
@@ -65,21 +57,21 @@ def measure(demos: int, blocks: int, block: int, seed: int = 0) -> dict:
     )  # fmt: skip
     rng = np.random.default_rng(seed)
     order = _batches(data.lengths, bc.batch_episodes, rng)
-    batches = [data.batch(order[i % len(order)], repeat=bc.repeat_states, rng=rng) for i in range(2 * block)]
+    batches = [data.batch(order[i % len(order)], repeat=bc.repeat_states, rng=rng) for i in range(block)]
     opt = torch.optim.Adam(policy.parameters(), lr=bc.lr)
-    ways = {"once": lambda b: b, "framewise": framewise}
+    ways = {"once": lambda b: b, "framewise": EpisodeBatch.framewise}
     times: dict[str, list[float]] = {w: [] for w in ways}
     for b in batches[:4]:  # warm-up: allocator and autograd
         episode_loss(policy, b, bc.tbptt, opt)
     for _ in range(blocks):
         for way, view in ways.items():
-            views = [view(b) for b in batches[:block]]
+            views = [view(b) for b in batches]
             start = time.process_time()
             for b in views:
                 episode_loss(policy, b, bc.tbptt, opt)
             times[way].append((time.process_time() - start) / block * 1e3)
-    shown = sum(int(b.mask.numel()) for b in batches[:block]) / block
-    stored = sum(stored_frames(b) for b in batches[:block]) / block
+    shown = sum(int(b.mask.numel()) for b in batches) / block
+    stored = sum(stored_frames(b) for b in batches) / block
     once, each = statistics.median(times["once"]), statistics.median(times["framewise"])
     return {
         "ms_per_batch_once": once,

@@ -12,7 +12,6 @@ from visgail.env.games import CORNERS, GAME_CLASSES, get_game
 from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
 from visgail.learn.mission_bc import (
-    EpisodeBatch,
     Episodes,
     MissionBCConfig,
     MissionEnvPolicy,
@@ -262,7 +261,9 @@ def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_ac
     slow = data.batch(np.arange(3), repeat=0.5, rng=np.random.default_rng(0))
     assert torch.equal(slow.cells, plain.cells) and slow.missions == plain.missions  # each state stored once
     assert slow.steps.shape == slow.mask.shape and slow.mask.shape[1] > plain.mask.shape[1]
-    shown = slow.cells[torch.arange(3)[:, None], slow.steps]  # (3, T, ...) the frame of every step
+    framewise = slow.framewise()
+    shown = framewise.cells  # (3, T, ...) the frame of every step
+    assert framewise.steps is None and plain.framewise() is plain
     for j in range(3):
         real, n = slow.mask[j], int(plain.mask[j].sum())
         assert int(real.sum()) == n
@@ -274,7 +275,6 @@ def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_ac
     # Stored once or shown frame by frame, the loss is the same, whole or cut into chunks.
     torch.manual_seed(0)
     policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
-    framewise = EpisodeBatch(shown, None, slow.actions, slow.mask, slow.missions)
     with torch.no_grad():
         ref = episode_loss(policy, framewise, tbptt=32)
         for tbptt in (32, 3):

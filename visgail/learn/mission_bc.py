@@ -191,6 +191,14 @@ class EpisodeBatch(NamedTuple):
     mask: torch.Tensor
     missions: list[str]
 
+    def framewise(self) -> EpisodeBatch:
+        """The same batch with every step's frame stored (``steps`` None, ``cells``
+        ``(B, T, ...)``): what the network computes when each showing is a frame of its own."""
+        if self.steps is None:
+            return self
+        shown = self.cells[torch.arange(len(self.missions))[:, None], self.steps]
+        return self._replace(cells=shown, steps=None)
+
 
 def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[np.ndarray]:
     """Episodes in batches of ``size`` of similar length (little padding), batches shuffled."""

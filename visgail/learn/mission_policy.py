@@ -203,7 +203,7 @@ class MissionPolicy(nn.Module):
             feats = self.frame_features(cells.flatten(0, 1), m).view(b, t, -1)
         else:
             s = cells.shape[1]
-            rows, shown = torch.unique(torch.arange(b)[:, None] * s + steps, return_inverse=True)  # (R,), (B, T)
+            rows, shown = distinct_states(steps, s)
             m = None if mission is None else mission[rows // s]
             feats = self.frame_features(cells.flatten(0, 1)[rows], m)[shown]
         return self.decide(feats, hidden)
@@ -238,6 +238,14 @@ class MissionPolicy(nn.Module):
         cells = images if self.cells.is_prepared(images) else self.prepare(images)
         out, hidden = self.unroll(cells.unsqueeze(1), self.read(missions), hidden)
         return self.distribution(out[:, 0]), hidden
+
+
+def distinct_states(steps: torch.Tensor, states: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """The states ``steps`` ``(B, T)`` shows, of ``states`` per episode: ``rows`` ``(R,)``
+    their sorted flat indices into ``(B * states)`` (each once) and ``shown`` ``(B, T)``
+    each step's position in ``rows`` (``rows[shown]`` is ``b * states + steps``)."""
+    flat = torch.arange(steps.shape[0])[:, None] * states + steps
+    return torch.unique(flat, return_inverse=True)
 
 
 def _standardise(scores: torch.Tensor) -> torch.Tensor:
