@@ -60,6 +60,23 @@
 # DAgger row continues the same agent for one round of expert labels on its own rollouts and
 # counts those labels as expert queries.
 #
+# Two changes since that run (2026-12-21), both aimed at Games 2, 4 and 6:
+# - Game 2's goals renamed. Its agents went first to the goal the mission names on 33% and 44%
+#   of 200 fresh layouts (seeds 0 and 1; the noisy expert: 88%, the rest crossing another goal
+#   on its way), at chance: they had learnt which goal comes first from the layout, not from
+#   the mission. Game 2 is the same game under any renaming of its three goals, so each
+#   demonstration image also appears with its goals recoloured and renamed in the mission
+#   (`visgail.learn.augment.rename_goals`), under the 5 of the 6 renamings that keep its
+#   mission out of the held-out order; an epoch shows one of the 5, drawn anew
+#   (`Episodes.groups`), so an epoch is no larger. Trained on Game 2 alone (seed 0, 20
+#   epochs), see the README's notebook 08 section for what it did there.
+# - The weights averaged: each BC (and DAgger) phase ends at the exponential moving average of
+#   its weights (`MissionBCConfig.ema_decay` = 0.999, about the last 1,000 of ~40,000 Adam
+#   steps). A paired probe (seeds 0 and 1, the same training evaluated both ways) moved seed
+#   0's end point from 4.46x, 3.54x and 4.05x the expert's steps on Games 2, 4 and 6 to 3.25x,
+#   2.31x and 1.00x (Game 3 from 1.62x to 2.05x), and seed 1's Games 2 and 4 from 2.53x and
+#   1.26x to 2.39x and 1.13x.
+#
 # Held-out missions (`visgail.studies.all_games.HELDOUT`): 20 of Game 8's 100 target cells,
 # 8 of Game 6's 36 offsets, and Game 2's order Goal2, Goal0, Goal1; each set is closed under
 # the flips and the transpose, so no training image carries one. Per-game numbers are on 500 fresh

@@ -6,16 +6,20 @@ and the expert's actions transformed together. ``mirror_augment`` (issue 10) tak
 four flips, or with ``transpose=True`` all eight symmetries, for any game, and mirrors the
 mission text with them (``mirror_mission``: "left" <-> "right", "north" <-> "south", Game
 8's cell, ...; ``transpose_mission``: "left" <-> "up", "west" <-> "north", "x,y" ->
-"y,x", ...). No new expert labels are drawn.
+"y,x", ...). ``rename_goals`` permutes the goals' identities instead (Goal0, Goal1 and
+Goal2 recoloured in the frames and renamed in the mission together): Game 2's ordered
+sequence is the same game under any renaming. No new expert labels are drawn.
 """
 
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
 
+from visgail.env.constants import COLOURS, Obj
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
 from visgail.env.games import cell_mission, corner_mission, half_mission, offset_mission, side_mission
@@ -23,6 +27,16 @@ from visgail.env.games import cell_mission, corner_mission, half_mission, offset
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
 games with compass words in the mission ("the north half") are not."""
+
+GOALS: tuple[Obj, ...] = (Obj.GOAL0, Obj.GOAL1, Obj.GOAL2)
+"""The goals ``rename_goals`` permutes: ``Goal<k>`` is ``GOALS[k]``."""
+RENAMEABLE_GAMES: tuple[int, ...] = (2,)
+"""Games whose layouts and rules are the same under any renaming of the goals: Game 2 draws
+its three goals' cells alike and its order uniformly, so a renamed layout (and the
+expert's path through it) is as likely as the original. Not Games 1 and 3: their missions
+name fixed goals ("Go to Goal0"), and a renamed copy would carry a mission the game never
+gives."""
+_GOAL_NAME = re.compile(r"Goal([0-2])")
 
 _DISCRETE_MAPS = {
     "transpose": np.array([1, 0, 3, 2]),
@@ -66,6 +80,42 @@ def _transform(dataset: ExpertDataset, t: bool, fx: bool, fy: bool) -> tuple[np.
         o, p = o[:, ::-1], p * np.array([1, -1], np.float32) + np.array([0, GRID - 1], np.float32)
         a = _DISCRETE_MAPS["flip_y"][a] if discrete else a * np.array([1, -1], np.float32)
     return np.ascontiguousarray(o), np.ascontiguousarray(a), np.ascontiguousarray(p)
+
+
+def rename_mission(mission: str, rename: Sequence[int]) -> str:
+    """``mission`` with every ``Goal<k>`` named ``Goal<rename[k]>``."""
+    return _GOAL_NAME.sub(lambda m: f"Goal{rename[int(m.group(1))]}", mission)
+
+
+def rename_goals(dataset: ExpertDataset, renames: Sequence[Sequence[int]]) -> ExpertDataset:
+    """Trajectory ``i`` of an image dataset with goal ``k`` made goal ``renames[i][k]``
+    (``renames``: one permutation of ``(0, 1, 2)`` per trajectory): every pixel of Goal
+    ``k``'s colour takes Goal ``renames[i][k]``'s, and the mission is renamed with it
+    (``rename_mission``). Actions and positions are unchanged: the goals keep their cells.
+
+    Exact for our renderer: goals are drawn in their own colours, which nothing else uses,
+    and never share a cell, so a recoloured frame is the frame of the renamed layout pixel
+    for pixel (checked in ``tests/test_augment.py``); the agent drawn over a goal stays."""
+    game, n = dataset.meta.game, dataset.n_trajectories
+    if game not in RENAMEABLE_GAMES:
+        raise ValueError(f"game {game}'s goals have roles beyond their names: rename only {list(RENAMEABLE_GAMES)}")
+    if dataset.meta.obs_type != "image":
+        raise ValueError(f"rename_goals recolours frames: obs_type must be 'image', got {dataset.meta.obs_type!r}")
+    renames = [tuple(int(k) for k in r) for r in renames]
+    if len(renames) != n or any(sorted(r) != [0, 1, 2] for r in renames):
+        raise ValueError(f"renames must be {n} permutations of (0, 1, 2), one per trajectory, got {renames!r}")
+    colours = np.array([COLOURS[g] for g in GOALS], dtype=np.uint8)
+    obs = dataset.observations.copy()
+    for i, rename in enumerate(renames):
+        if rename == (0, 1, 2):
+            continue
+        rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
+        frames = dataset.observations[rows]
+        out = obs[rows]
+        for k in range(3):
+            out[np.all(frames == colours[k], axis=-1)] = colours[rename[k]]
+    missions = tuple(rename_mission(m, r) for m, r in zip(dataset.missions, renames))
+    return replace(dataset, observations=obs, missions=missions)
 
 
 def _stack(dataset: ExpertDataset, parts: list, missions: list) -> ExpertDataset:

@@ -28,6 +28,7 @@ from typing import NamedTuple
 import gymnasium as gym
 import numpy as np
 import torch
+from torch.optim.swa_utils import AveragedModel, get_ema_multi_avg_fn
 
 from visgail.env.datasets import ExpertDataset
 from visgail.env.expert import find_world, heading_actions
@@ -56,6 +57,16 @@ class MissionBCConfig:
     """``"constant"``: ``lr`` every epoch. ``"cosine"``: epoch ``e`` of a ``train_bc`` call of
     ``E`` epochs runs at ``lr * (1 + cos(pi * e / E)) / 2`` (cosine annealing without
     restarts, Loshchilov & Hutter 2017, stepped per epoch), from ``lr`` down towards 0."""
+    ema_decay: float = 0.0
+    """Each ``train_bc`` call ends with the policy's weights set to their exponential moving
+    average over the call's Adam steps, ``avg <- decay * avg + (1 - decay) * w`` after each
+    (Polyak averaging; ``torch.optim.swa_utils.AveragedModel``); 0: the last step's
+    weights. Notebook 08 uses 0.999 (an average over about 1,000 of a run's ~40,000
+    steps): in a paired probe (seeds 0 and 1, the same training evaluated both ways,
+    2026-12-21) seed 0's end point went from 4.46x, 3.54x and 4.05x the expert's steps on
+    Games 2, 4 and 6 to 3.25x, 2.31x and 1.00x (Game 3: 1.62x to 2.05x), seed 1's from
+    2.53x and 1.26x on Games 2 and 4 to 2.39x and 1.13x; at 0.9998, seed 0 was worse on
+    Games 2, 3 and 4 (3.74x, 2.74x, 3.36x)."""
     dagger_rounds: int = 1
     """DAgger rounds after BC (the DAgger row only)."""
     dagger_envs: int = 32
@@ -86,6 +97,8 @@ class MissionBCConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
+        if not (0 <= self.ema_decay < 1):
+            raise ValueError(f"ema_decay must be in [0, 1) (0: no averaging), got {self.ema_decay!r}")
         if not (0 <= self.repeat_states < 1):
             raise ValueError(f"repeat_states must be in [0, 1), got {self.repeat_states!r}")
         if not (self.lr > 0):
@@ -104,16 +117,32 @@ class MissionBCConfig:
 class Episodes:
     """``E`` episodes, frames stacked: ``cells`` ``(N, 3, 10, 10)`` float32, ``actions``
     ``(N,)`` int64 or ``(N, 2)`` float32, ``starts`` ``(E + 1,)`` (episode ``e`` is rows
-    ``starts[e]:starts[e + 1]``), ``missions`` ``E`` strings, ``games`` ``(E,)``."""
+    ``starts[e]:starts[e + 1]``), ``missions`` ``E`` strings, ``games`` ``(E,)``;
+    ``groups`` ``(E,)`` int64 or None: episodes of one group are alternative versions of one
+    demonstration (Game 2's renamings, ``visgail.studies.all_games.demonstrations``), of
+    which ``train_bc`` shows one, drawn anew each epoch (``draw``); None: every episode is
+    its own."""
 
     cells: torch.Tensor
     actions: torch.Tensor
     starts: np.ndarray
     missions: list[str]
     games: np.ndarray
+    groups: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.missions)
+
+    def draw(self, rng: np.random.Generator) -> np.ndarray:
+        """The episodes one epoch shows: all of them without ``groups``, else one of each
+        group drawn from ``rng`` (in the order of the groups' first episodes)."""
+        if self.groups is None:
+            return np.arange(len(self))
+        ids, first, inverse = np.unique(self.groups, return_index=True, return_inverse=True)
+        key = rng.random(len(self)) + inverse  # within a group, a random member sorts first
+        order = np.argsort(key, kind="stable")
+        starts = np.searchsorted(inverse[order], np.arange(len(ids)))
+        return order[starts][np.argsort(first)]
 
     @property
     def lengths(self) -> np.ndarray:
@@ -136,14 +165,28 @@ class Episodes:
         )
 
     @classmethod
-    def concat(cls, parts: Sequence[Episodes]) -> Episodes:
+    def concat(cls, parts: Sequence[Episodes], *, groups: np.ndarray | None = None) -> Episodes:
+        """``parts`` one after the other; their groups stay apart (an episode without one is
+        its own). ``groups`` ``(E,)``: group the result so instead (``parts`` then have none)."""
         lengths = np.concatenate([p.lengths for p in parts])
+        if groups is not None:
+            if any(p.groups is not None for p in parts) or len(groups) != len(lengths):
+                raise ValueError(f"groups must give {len(lengths)} ungrouped episodes a group each, got {len(groups)}")
+            groups = np.asarray(groups, dtype=np.int64)
+        elif any(p.groups is not None for p in parts):
+            ids, offset = [], 0
+            for p in parts:
+                own = np.arange(len(p)) if p.groups is None else np.unique(p.groups, return_inverse=True)[1]
+                ids.append(own + offset)
+                offset += int(own.max()) + 1 if len(p) else 0
+            groups = np.concatenate(ids)
         return cls(
             cells=torch.cat([p.cells for p in parts]),
             actions=torch.cat([p.actions for p in parts]),
             starts=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
             missions=[m for p in parts for m in p.missions],
             games=np.concatenate([p.games for p in parts]),
+            groups=groups,
         )
 
     def batch(self, index: np.ndarray, *, repeat: float = 0.0, rng: np.random.Generator | None = None) -> EpisodeBatch:
@@ -169,7 +212,7 @@ class Episodes:
         for j, (e, r) in enumerate(zip(index, reps)):
             shown = np.repeat(np.arange(len(r)), r)
             steps[j, : len(shown)] = torch.from_numpy(shown)
-            steps[j, len(shown) :] = torch.arange(len(r), len(r) + t - len(shown)).clamp(max=s - 1)
+            steps[j, len(shown) :] = len(r) - 1  # padding shows the last state again, computed already
             actions[j, : len(shown)] = self.actions[self.starts[e] + shown]
             mask[j, np.cumsum(r) - 1] = True
         return EpisodeBatch(cells, None if repeat == 0 else steps, actions, mask, [self.missions[e] for e in index])
@@ -180,8 +223,8 @@ class EpisodeBatch(NamedTuple):
 
     ``cells`` ``(B, S, 3, 10, 10)``: each episode's states once, in order, zero frames
     after its last (``S``: the longest episode); ``steps`` ``(B, T)`` int64: the state
-    step ``t`` shows (``cells[b, steps[b, t]]``; padded steps go on through the padding
-    frames), or None when every step shows the next state (``T == S``); ``actions``
+    step ``t`` shows (``cells[b, steps[b, t]]``; padded steps show the episode's last
+    state), or None when every step shows the next state (``T == S``); ``actions``
     ``(B, T[, 2])``; ``mask`` ``(B, T)`` bool: the steps whose action is trained (not a
     repeat, not padding); ``missions``: ``B`` strings."""
 
@@ -248,22 +291,33 @@ def train_bc(
 ) -> None:
     """``epochs`` passes over ``data``, each at ``config.epoch_lr`` (set on every parameter
     group of ``opt``); appends ``{"epoch", "phase", "episodes", "samples", "lr",
-    "train_loss"}`` to ``history`` per epoch."""
+    "train_loss"}`` to ``history`` per epoch. With ``config.ema_decay``, the policy ends
+    with the moving average of its weights over this call's steps (``train_loss`` is the
+    raw weights' during training)."""
     policy.train()
+    average = hook = None
+    if config.ema_decay > 0:
+        average = AveragedModel(policy, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay), use_buffers=True)
+        hook = opt.register_step_post_hook(lambda *_: average.update_parameters(policy))
     for epoch in range(epochs):
         lr = config.epoch_lr(epoch, epochs)
         for group in opt.param_groups:
             group["lr"] = lr
         total, count = 0.0, 0
-        for index in _batches(data.lengths, config.batch_episodes, rng):
-            batch = data.batch(index, repeat=config.repeat_states, rng=rng)
+        shown = data.draw(rng) if data.groups is not None else None
+        lengths = data.lengths if shown is None else data.lengths[shown]
+        for index in _batches(lengths, config.batch_episodes, rng):
+            batch = data.batch(index if shown is None else shown[index], repeat=config.repeat_states, rng=rng)
             s, c = episode_loss(policy, batch, config.tbptt, opt)
             total, count = total + s, count + c
-        history.append({"epoch": len(history), "phase": phase, "episodes": len(data), "samples": count,
+        history.append({"epoch": len(history), "phase": phase, "episodes": len(lengths), "samples": count,
                         "lr": lr, "train_loss": total / count})  # fmt: skip
         if bar is not None:
             bar.update(1)
-            bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(data))
+            bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(lengths))
+    if average is not None:
+        hook.remove()
+        policy.load_state_dict(average.module.state_dict())
     policy.eval()
 
 

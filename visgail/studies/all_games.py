@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import asdict, dataclass
+from itertools import permutations
 from pathlib import Path
 
 import numpy as np
@@ -28,7 +29,7 @@ from tqdm.auto import tqdm
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS, Obj
 from visgail.env.datasets import expert_dataset
 from visgail.env.games import GAME_CLASSES, Layout, get_game
-from visgail.learn.augment import mirror_augment, symmetry_count
+from visgail.learn.augment import RENAMEABLE_GAMES, mirror_augment, rename_goals, symmetry_count
 from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, train_bc
@@ -101,6 +102,7 @@ def demonstrations(
     policy: MissionPolicy,
     mirror: bool = False,
     transpose: bool = False,
+    rename: bool = False,
     data_dir: str | None = None,
 ) -> Episodes:
     """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
@@ -108,7 +110,12 @@ def demonstrations(
     (its layout ``i`` has seed ``+ i``; ``n * 8 // 5`` are drawn, enough for the 20%
     held out; cached in ``data_dir``, default ``visgail.paths.DATA``); with ``mirror``,
     each with its three mirror images (``visgail.learn.augment.mirror_augment``): ``4 n``
-    episodes; with ``transpose`` too, its images under all 8 symmetries: ``8 n``."""
+    episodes; with ``transpose`` too, its images under all 8 symmetries: ``8 n``. With
+    ``rename`` (games in ``visgail.learn.augment.RENAMEABLE_GAMES``, else ignored), each of
+    those episodes under every renaming of its goals that keeps its mission out of
+    ``HELDOUT`` (``visgail.learn.augment.rename_goals``; 5 of the 6 for Game 2), grouped
+    (``Episodes.groups``): an epoch of ``train_bc`` shows one renaming of each, drawn anew,
+    so the epoch's size stays and each layout is seen with several orders."""
     copies = symmetry_count(mirror=mirror, transpose=transpose)
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
@@ -119,9 +126,22 @@ def demonstrations(
     keep = [i for i in range(draw) if not is_heldout(game, g.sample(seeding.np_random(start + i)[0]))][:n]
     if len(keep) < n:
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
+    rename = rename and game in RENAMEABLE_GAMES
+    orders = {i: mission_key(game, g.sample(seeding.np_random(start + i)[0])) for i in keep} if rename else {}
     if mirror:
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
-    return Episodes.from_dataset(ds, keep, policy)
+    if not rename:
+        return Episodes.from_dataset(ds, keep, policy)
+    allowed = {i: [p for p in permutations(range(3)) if tuple(p[k] for k in order) not in HELDOUT.get(game, ())]
+               for i, order in orders.items()}  # fmt: skip
+    alternatives = min(len(a) for a in allowed.values())
+    parts = []
+    for r in range(alternatives):  # a mirror image keeps its original's mission, so its allowed renamings
+        renames = [(0, 1, 2)] * ds.n_trajectories
+        for j in keep:
+            renames[j] = allowed[j % draw][r]
+        parts.append(Episodes.from_dataset(rename_goals(ds, renames), keep, policy))
+    return Episodes.concat(parts, groups=np.tile(np.arange(len(keep)), alternatives))
 
 
 @dataclass(frozen=True)
@@ -138,6 +158,10 @@ class AllGamesBudget:
     """Train on every demonstration and its three mirror images (missions mirrored too)."""
     transpose: bool = True
     """With ``mirror``: and on the transposes of all four, every symmetry of the square."""
+    rename_goals: bool = False
+    """Game 2's demonstrations under renamings of their goals, one drawn per epoch
+    (``demonstrations(rename=True)``), so that which goal comes first is learnt from the
+    mission, not from the layout."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
@@ -148,13 +172,21 @@ BUDGETS: dict[str, AllGamesBudget] = {
     # 8 symmetries at 20 epochs: at 10 the loss was still falling and Games 2 and 4 stayed
     # below 95% (88.2%, 89.6%); a one-seed probe at 20 put every game at >= 95%. 2 DAgger
     # epochs over the larger set. Each demonstrated state is shown 1-3 extra times with
-    # probability 0.25 (MissionBCConfig.repeat_states), so the memory cannot count goals by time
-    "full": AllGamesBudget(bc=MissionBCConfig(epochs=20, dagger_epochs=2, repeat_states=0.25)),
+    # probability 0.25 (MissionBCConfig.repeat_states), so the memory cannot count goals by time.
+    # Game 2's goals renamed (rename_goals): the 2026-12-21 agents of seeds 0 and 1 went first
+    # to the goal the mission names on 33% and 44% of 200 fresh layouts (the noisy expert: 88%,
+    # the rest crossing another goal on its way); trained on Game 2 alone (seed 0, 40 epochs
+    # against 8 renamed), 97.0% success at 2.22x the expert's steps against 100% at 1.61x.
+    # Weights averaged (ema_decay 0.999) against the end point's swings between reruns
+    "full": AllGamesBudget(
+        rename_goals=True, bc=MissionBCConfig(epochs=20, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999)
+    ),
     "quick": AllGamesBudget(
         n_demos=5,
         n_eval=8,
         eval_max_steps=20,
-        bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1),
+        rename_goals=True,
+        bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1, ema_decay=0.9),
     ),
 }
 BUDGETS["paper"] = BUDGETS["full"]  # the paper fixes no size for this study; notebook 08's "paper"
@@ -241,7 +273,7 @@ def run_all_games(
     policy = MissionPolicy(VARIANTS[variant], discrete=action_type == "discrete")
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
-                        transpose=b.transpose, data_dir=data_dir) for g in games]
+                        transpose=b.transpose, rename=b.rename_goals, data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
     kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
