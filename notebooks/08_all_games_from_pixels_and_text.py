@@ -53,10 +53,10 @@
 # steps to 2.85x, Game 4 from 2.26x to 1.70x and Game 3 from 1.27x to 1.17x. A repeated
 # state goes through the per-frame layers once (`EpisodeBatch`); only the memory steps
 # through its copies. Computing it once per state instead of at each showing changed only
-# the order of the gradient sums, and the rerun (this notebook's committed run) landed
-# elsewhere: Game 2 3.21x, Game 4 1.85x, Game 3 1.24x, seed 0 below 95% success on Games
-# 2, 4 and 6 (the README's notebook 08 section has the seed-by-seed comparison). Read the
-# intervals below as one draw of where 20 epochs at a constant learning rate end. The
+# the order of the gradient sums, and that rerun landed elsewhere: Game 2 3.21x, Game 4
+# 1.85x, Game 3 1.24x, seed 0 below 95% success on Games 2, 4 and 6 (the README's notebook
+# 08 section has the seed-by-seed comparison): the end point of 20 epochs at a constant
+# learning rate was itself a draw, which the averaged weights below are meant to damp. The
 # DAgger row continues the same agent for one round of expert labels on its own rollouts and
 # counts those labels as expert queries.
 #
@@ -69,13 +69,20 @@
 #   (`visgail.learn.augment.rename_goals`), under the 5 of the 6 renamings that keep its
 #   mission out of the held-out order; an epoch shows one of the 5, drawn anew
 #   (`Episodes.groups`), so an epoch is no larger. Trained on Game 2 alone (seed 0, 20
-#   epochs), see the README's notebook 08 section for what it did there.
+#   epochs, 200 fresh layouts) it took Game 2 from 98.0% success at 2.61x the expert's steps
+#   to 100% at 1.92x.
 # - The weights averaged: each BC (and DAgger) phase ends at the exponential moving average of
 #   its weights (`MissionBCConfig.ema_decay` = 0.999, about the last 1,000 of ~40,000 Adam
 #   steps). A paired probe (seeds 0 and 1, the same training evaluated both ways) moved seed
 #   0's end point from 4.46x, 3.54x and 4.05x the expert's steps on Games 2, 4 and 6 to 3.25x,
 #   2.31x and 1.00x (Game 3 from 1.62x to 2.05x), and seed 1's Games 2 and 4 from 2.53x and
 #   1.26x to 2.39x and 1.13x.
+#
+# With both (the committed run), against the run before them: Game 2 2.42x [2.32, 2.53] from
+# 3.21x [2.75, 3.85], Game 4 1.50x from 1.85x, Game 6 1.00x from 1.62x, Game 3 1.15x from
+# 1.24x, every game and seed at 98.0% success or more. Game 2's agent still does not read the
+# order it is given: it steps first on the named goal in about a third of fresh layouts, as
+# before (the README's notebook 08 section has the measurements).
 #
 # Held-out missions (`visgail.studies.all_games.HELDOUT`): 20 of Game 8's 100 target cells,
 # 8 of Game 6's 36 offsets, and Game 2's order Goal2, Goal0, Goal1; each set is closed under
@@ -154,11 +161,12 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes at varied paces, evaluation on 11 x 500 layouts, held-out
-# sets, and for the agent one DAgger round with its evaluation) costs 14 to 15 core-minutes
-# for the agent (845-914 CPU-s) and 10 to 13 for an ablation (621-773 CPU-s) at 20 BC
+# sets, and for the agent one DAgger round with its evaluation) costs 14 to 16 core-minutes
+# for the agent (838-971 CPU-s) and 10 to 13 for an ablation (576-794 CPU-s) at 20 BC
 # epochs, on the machine this notebook's committed run used (an AMD EPYC with AVX2, no
-# AVX-512 or AMX); with each repeated state computed at each showing they were 1,158-1,369
-# and 845-1,068 CPU-s there, and without the varied paces 851-872 and 573-771.
+# AVX-512 or AMX); before the renaming and the averaging they were 845-914 and 621-773,
+# with each repeated state computed at each showing 1,158-1,369 and 845-1,068 CPU-s there,
+# and without the varied paces 851-872 and 573-771.
 # **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
 # adds 5 with continuous moves). **2 seeds, discrete:** each ablation (6 runs), enough to
 # see a game fall apart, not to rank close variants; the issue asks for 5.

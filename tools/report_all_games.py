@@ -29,11 +29,19 @@ def section_08(rep: Report, res: dict) -> None:
         if repeat
         else ""
     )
+    rename = (
+        "; Game 2's under the renamings of its three goals (recoloured in the frames, renamed in the mission, the "
+        "held-out order kept out), one drawn per epoch"
+        if budget.get("rename_goals")
+        else ""
+    )
+    decay = budget["bc"].get("ema_decay", 0.0)
+    average = f", ending at the moving average of the weights (decay {decay:g})" if decay else ""
     rep.add(
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
         f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
-        f"(the mission text transformed with them), BC for {budget['bc']['epochs']} epochs{paces}, "
+        f"(the mission text transformed with them){rename}, BC for {budget['bc']['epochs']} epochs{paces}{average}, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )
     rep.figure("08_per_game.png", "Success and steps relative to the expert per game, without and with DAgger")
