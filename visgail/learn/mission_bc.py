@@ -299,24 +299,26 @@ def train_bc(
     if config.ema_decay > 0:
         average = AveragedModel(policy, multi_avg_fn=get_ema_multi_avg_fn(config.ema_decay), use_buffers=True)
         hook = opt.register_step_post_hook(lambda *_: average.update_parameters(policy))
-    for epoch in range(epochs):
-        lr = config.epoch_lr(epoch, epochs)
-        for group in opt.param_groups:
-            group["lr"] = lr
-        total, count = 0.0, 0
-        shown = data.draw(rng) if data.groups is not None else None
-        lengths = data.lengths if shown is None else data.lengths[shown]
-        for index in _batches(lengths, config.batch_episodes, rng):
-            batch = data.batch(index if shown is None else shown[index], repeat=config.repeat_states, rng=rng)
-            s, c = episode_loss(policy, batch, config.tbptt, opt)
-            total, count = total + s, count + c
-        history.append({"epoch": len(history), "phase": phase, "episodes": len(lengths), "samples": count,
-                        "lr": lr, "train_loss": total / count})  # fmt: skip
-        if bar is not None:
-            bar.update(1)
-            bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(lengths))
+    try:
+        for epoch in range(epochs):
+            lr = config.epoch_lr(epoch, epochs)
+            for group in opt.param_groups:
+                group["lr"] = lr
+            total, count = 0.0, 0
+            shown = data.draw(rng)
+            for index in _batches(data.lengths[shown], config.batch_episodes, rng):
+                batch = data.batch(shown[index], repeat=config.repeat_states, rng=rng)
+                s, c = episode_loss(policy, batch, config.tbptt, opt)
+                total, count = total + s, count + c
+            history.append({"epoch": len(history), "phase": phase, "episodes": len(shown), "samples": count,
+                            "lr": lr, "train_loss": total / count})  # fmt: skip
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(loss=f"{total / count:.3f}", episodes=len(shown))
+    finally:
+        if hook is not None:
+            hook.remove()  # an interrupted call leaves the optimiser as it found it
     if average is not None:
-        hook.remove()
         policy.load_state_dict(average.module.state_dict())
     policy.eval()
 
