@@ -123,20 +123,22 @@ def demonstrations(
         game, draw, obs_type="image", action_type=action_type, seed=start, directory=data_dir, progress=False
     )
     g = get_game(game)
-    keep = [i for i in range(draw) if not is_heldout(game, g.sample(seeding.np_random(start + i)[0]))][:n]
+    layouts = [g.sample(seeding.np_random(start + i)[0]) for i in range(draw)]
+    keep = [i for i in range(draw) if not is_heldout(game, layouts[i])][:n]
     if len(keep) < n:
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
     rename = rename and game in RENAMEABLE_GAMES
-    orders = {i: mission_key(game, g.sample(seeding.np_random(start + i)[0])) for i in keep} if rename else {}
     if mirror:
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
     if not rename:
         return Episodes.from_dataset(ds, keep, policy)
-    allowed = {i: [p for p in permutations(range(3)) if tuple(p[k] for k in order) not in HELDOUT.get(game, ())]
-               for i, order in orders.items()}  # fmt: skip
+    held, allowed = HELDOUT.get(game, frozenset()), {}
+    for i in {j % draw for j in keep}:  # the renamings (goal k -> p[k]) that keep i's order out of held
+        order = mission_key(game, layouts[i])
+        allowed[i] = [p for p in permutations(range(3)) if tuple(p[k] for k in order) not in held]
     alternatives = min(len(a) for a in allowed.values())
     parts = []
-    for r in range(alternatives):  # a mirror image keeps its original's mission, so its allowed renamings
+    for r in range(alternatives):  # a mirror image keeps its original's mission and shares its renamings
         renames = [(0, 1, 2)] * ds.n_trajectories
         for j in keep:
             renames[j] = allowed[j % draw][r]
@@ -173,11 +175,11 @@ BUDGETS: dict[str, AllGamesBudget] = {
     # below 95% (88.2%, 89.6%); a one-seed probe at 20 put every game at >= 95%. 2 DAgger
     # epochs over the larger set. Each demonstrated state is shown 1-3 extra times with
     # probability 0.25 (MissionBCConfig.repeat_states), so the memory cannot count goals by time.
-    # Game 2's goals renamed (rename_goals): the 2026-12-21 agents of seeds 0 and 1 went first
-    # to the goal the mission names on 33% and 44% of 200 fresh layouts (the noisy expert: 88%,
-    # the rest crossing another goal on its way); trained on Game 2 alone (seed 0, 40 epochs
-    # against 8 renamed), 97.0% success at 2.22x the expert's steps against 100% at 1.61x.
-    # Weights averaged (ema_decay 0.999) against the end point's swings between reruns
+    # Game 2's goals renamed (rename_goals): trained on Game 2 alone (seed 0, 20 epochs, 200
+    # fresh layouts) 100% success at 1.92x the expert's steps, from 98.0% at 2.61x. Weights
+    # averaged (ema_decay 0.999) against the end point's swings between reruns. Together
+    # (2026-12-21, 5 seeds): Game 2 2.42x from 3.21x, Game 4 1.50x from 1.85x, Game 6 1.00x
+    # from 1.62x, every game and seed at 98.0% success or more
     "full": AllGamesBudget(
         rename_goals=True, bc=MissionBCConfig(epochs=20, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999)
     ),
