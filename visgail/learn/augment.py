@@ -95,7 +95,7 @@ def rename_goals(dataset: ExpertDataset, renames: Sequence[Sequence[int]]) -> Ex
 
     Exact for our renderer: goals are drawn in their own colours, which nothing else uses,
     and never share a cell, so a recoloured frame is the frame of the renamed layout pixel
-    for pixel (checked in ``tests/test_augment.py``); the agent drawn over a goal stays."""
+    for pixel (checked in ``tests/test_rename_goals.py``); the agent drawn over a goal stays."""
     game, n = dataset.meta.game, dataset.n_trajectories
     if game not in RENAMEABLE_GAMES:
         raise ValueError(f"game {game}'s goals have roles beyond their names: rename only {list(RENAMEABLE_GAMES)}")
