@@ -13,7 +13,7 @@ from visgail.env.world import World
 from visgail.learn.augment import rename_goals, rename_mission
 from visgail.learn.mission_bc import MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
-from visgail.studies.all_games import HELDOUT, demonstrations
+from visgail.studies.all_games import HELDOUT, AllGamesBudget, demonstrations
 
 SMALL = MissionPolicyConfig(keypoints=4, anchors=2, cell_hidden=8, embed=8, mission_hidden=16, mix_hidden=32, memory=4)
 
@@ -82,6 +82,13 @@ def test_renamed_demonstrations_show_every_trained_order_and_one_per_epoch():
     both = type(renamed).concat([renamed, plain])
     assert len(set(both.groups)) == 160 + 160 and len(both.draw(rng)) == 320
     assert demonstrations(8, 5, rename=True, **kw).missions == demonstrations(8, 5, **kw).missions
+    every = demonstrations(2, 20, rename=True, every_renaming=True, **kw)  # every renaming, every epoch
+    assert every.groups is None and every.missions == renamed.missions and len(every.draw(rng)) == 5 * 160
+
+
+def test_every_renaming_needs_the_renaming():
+    with pytest.raises(ValueError, match="every_renaming=True needs rename_goals=True"):
+        AllGamesBudget(every_renaming=True)
 
 
 def test_train_bc_ends_at_the_moving_average_of_its_steps():

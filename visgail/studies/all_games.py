@@ -103,6 +103,7 @@ def demonstrations(
     mirror: bool = False,
     transpose: bool = False,
     rename: bool = False,
+    every_renaming: bool = False,
     data_dir: str | None = None,
 ) -> Episodes:
     """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
@@ -115,7 +116,9 @@ def demonstrations(
     those episodes under every renaming of its goals that keeps its mission out of
     ``HELDOUT`` (``visgail.learn.augment.rename_goals``; 5 of the 6 for Game 2), grouped
     (``Episodes.groups``): an epoch of ``train_bc`` shows one renaming of each, drawn anew,
-    so the epoch's size stays and each layout is seen with several orders."""
+    so the epoch's size stays and each layout is seen with several orders; with
+    ``every_renaming`` too, ungrouped: an epoch shows every renaming of each (5x the game's
+    episodes)."""
     copies = symmetry_count(mirror=mirror, transpose=transpose)
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
@@ -143,7 +146,7 @@ def demonstrations(
         for j in keep:
             renames[j] = allowed[j % draw][r]
         parts.append(Episodes.from_dataset(rename_goals(ds, renames), keep, policy))
-    return Episodes.concat(parts, groups=np.tile(np.arange(len(keep)), alternatives))
+    return Episodes.concat(parts, groups=None if every_renaming else np.tile(np.arange(len(keep)), alternatives))
 
 
 @dataclass(frozen=True)
@@ -164,10 +167,16 @@ class AllGamesBudget:
     """Game 2's demonstrations under renamings of their goals, one drawn per epoch
     (``demonstrations(rename=True)``), so that which goal comes first is learnt from the
     mission, not from the layout."""
+    every_renaming: bool = False
+    """With ``rename_goals``: every epoch shows each of Game 2's demonstrations under all of
+    its renamings (``demonstrations(every_renaming=True)``: 4,000 of Game 2's episodes an
+    epoch, not 800), not one drawn per epoch."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
         symmetry_count(mirror=self.mirror, transpose=self.transpose)
+        if self.every_renaming and not self.rename_goals:
+            raise ValueError("every_renaming=True needs rename_goals=True: there are no renamings to show")
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
@@ -275,7 +284,8 @@ def run_all_games(
     policy = MissionPolicy(VARIANTS[variant], discrete=action_type == "discrete")
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
-                        transpose=b.transpose, rename=b.rename_goals, data_dir=data_dir) for g in games]
+                        transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
+                        data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
     kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
