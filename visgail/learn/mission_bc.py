@@ -81,16 +81,10 @@ class MissionBCConfig:
     as if the agent had paused, so that the memory cannot keep track of an episode by the
     number of steps taken (the expert's demonstrations all go straight to each goal) and
     has to keep it by what it has seen. Off by default (notebook 07's recurrent BC agent
-    trains without it); notebook 08's committed run uses 0.25
-    (``visgail.studies.all_games.BUDGETS["full"]``). There (2026-12-20), against the run
-    before it without it (5 seeds, steps relative to the expert on the seed means): Game 2
-    2.85x (from 3.71x), Game 4 1.70x (2.26x), Game 3 1.17x (1.27x), Game 8 1.09x (1.06x);
-    every game and seed at 96.4% success or more. The rerun of 2026-12-21, the copies
-    through the per-frame layers once (the same loss, the gradients summed in another
-    order), landed at Game 2 3.21x, Game 4 1.85x, Game 3 1.24x, seed 0 below 95% on Games
-    2, 4 and 6: the gain is within what a rerun moves. A run of the agent costs 845-914
-    CPU-s (851-872 without repeats; 1,158-1,369 with every copy through the whole
-    network). At 14 epochs (a probe on seed 0) the gain was gone: 3.70x, 1.42x, 3.48x."""
+    trains without it); notebook 08 uses 0.25 (``visgail.studies.all_games.BUDGETS["full"]``).
+    What it measured there, run by run (its first run: Game 2 2.85x the expert's steps from
+    3.71x, Game 4 1.70x from 2.26x; a rerun that only summed the gradients in another order:
+    3.21x and 1.85x), is in the README's notebook 08 section."""
 
     def __post_init__(self) -> None:
         for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):

@@ -170,7 +170,10 @@ class AllGamesBudget:
     every_renaming: bool = False
     """With ``rename_goals``: every epoch shows each of Game 2's demonstrations under all of
     its renamings (``demonstrations(every_renaming=True)``: 4,000 of Game 2's episodes an
-    epoch, not 800), not one drawn per epoch."""
+    epoch, not 800), not one drawn per epoch. Game 2's episodes are the longest, so an epoch
+    of notebook 08's full budget then holds about 1.9x the states (139,000-141,000, not
+    73,000) and costs about twice the CPU time; the README's notebook 08 section has what
+    it measured."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
