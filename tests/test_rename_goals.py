@@ -89,6 +89,10 @@ def test_renamed_demonstrations_show_every_trained_order_and_one_per_epoch():
 def test_every_renaming_needs_the_renaming():
     with pytest.raises(ValueError, match="every_renaming=True needs rename_goals=True"):
         AllGamesBudget(every_renaming=True)
+    with pytest.raises(ValueError, match="every_renaming=True needs rename=True"):
+        demonstrations(
+            2, 2, action_type="discrete", seed=0, policy=MissionPolicy(SMALL, discrete=True), every_renaming=True
+        )
 
 
 def test_train_bc_ends_at_the_moving_average_of_its_steps():

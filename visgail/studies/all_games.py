@@ -119,6 +119,8 @@ def demonstrations(
     so the epoch's size stays and each layout is seen with several orders; with
     ``every_renaming`` too, ungrouped: an epoch shows every renaming of each (5x the game's
     episodes)."""
+    if every_renaming and not rename:
+        raise ValueError("every_renaming=True needs rename=True: there are no renamings to show")
     copies = symmetry_count(mirror=mirror, transpose=transpose)
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
