@@ -1,0 +1,42 @@
+"""tools/first_goal.py: which of Game 2's goals an agent stands on first. The noisy expert
+goes to the named goal first far more often than chance; a random walker does not."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from visgail import paths
+from visgail.learn.evaluate import EnvPolicy, expert_policy
+
+spec = importlib.util.spec_from_file_location("first_goal", paths.ROOT / "tools" / "first_goal.py")
+first_goal = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(first_goal)
+
+
+class RandomMoves(EnvPolicy):
+    def __init__(self) -> None:
+        self.rng = np.random.default_rng(0)
+
+    def act(self, env, index):
+        return self.rng.integers(0, 4, len(index))
+
+
+def test_the_expert_reads_the_order_and_a_random_walk_does_not():
+    expert = first_goal.first_goal_shares(expert_policy(seed=0), 100)
+    walk = first_goal.first_goal_shares(RandomMoves(), 100)
+    assert expert["success"] == 1.0 and expert["no_goal"] == 0
+    assert expert["named_first"] >= 0.8
+    touched = walk["n"] - walk["no_goal"]
+    assert touched >= 50  # 300 random moves reach some goal on most layouts
+    assert walk["named_first"] * walk["n"] / touched < 0.55  # about a third among those
+
+
+def test_bad_n_is_refused_and_the_cli_needs_something_to_measure(capsys):
+    with pytest.raises(ValueError, match="n must be a positive integer"):
+        first_goal.first_goal_shares(expert_policy(seed=0), 0)
+    with pytest.raises(SystemExit):
+        first_goal.main([])
+    assert "at least one weights file or --expert" in capsys.readouterr().err

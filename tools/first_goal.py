@@ -1,0 +1,105 @@
+"""Does a Game 2 agent read the order it is given? The goal it steps on first.
+
+    python tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/<run>/bc.pt [...] [--n 200] [--expert]
+
+Game 2's mission names three goals in order ("Go to Goal2, then Goal0, then Goal1"). On
+``--n`` fresh layouts (the evaluation layouts of notebook 08, ``visgail.studies.all_games.
+layout_seeds`` from ``EVAL_SEED``, held-out orders excluded) each policy runs one episode
+with sampled actions (seed 0, the 300-step cap), and the first of the three goal cells it
+stands on is recorded. Printed per policy: the share of episodes whose first goal is the
+one the mission names first (chance is about a third), and how many episodes touched no
+goal. ``--expert`` adds the noisy expert (which sometimes crosses another goal on its way).
+Each path is a ``bc.pt`` or ``dagger.pt`` that ``run_all_games(..., save_dir=...)`` wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visgail.env.expert import find_world
+from visgail.env.world import cell_of
+from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
+from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.studies.all_games import EVAL_SEED, layout_seeds, load_mission_policy
+
+GAME = 2
+
+
+class FirstGoal(EnvPolicy):
+    """Wraps an ``EnvPolicy`` on Game 2 and records, per world, which goal its agent stands
+    on first: ``first[i]`` is 0 for the goal the mission names first, 1 or 2 for the second
+    or third, -1 while none (read before each move, so only the last cell of an episode is
+    not seen; that cell is the third goal, reached after the other two)."""
+
+    def __init__(self, policy: EnvPolicy, n: int) -> None:
+        self.policy, self.first = policy, np.full(n, -1, dtype=np.int64)
+
+    def act(self, env: Any, index: np.ndarray) -> np.ndarray:
+        world = find_world(env)
+        here = cell_of(world.agent[index])
+        open_ = self.first[index] < 0
+        for k in range(3):
+            goal = self._goal(world, index, k)
+            hit = open_ & np.all(here == goal, axis=1)
+            self.first[index[hit]] = k
+            open_ &= ~hit
+        return self.policy.act(env, index)
+
+    @staticmethod
+    def _goal(world, index: np.ndarray, k: int) -> np.ndarray:
+        """``(len(index), 2)`` cells ``(x, y)`` of each world's ``k``-th named goal."""
+        if k < 2:
+            return world.waypoints[index, k]
+        rows, flat = np.nonzero(world.region[index].reshape(len(index), -1))
+        if len(rows) != len(index):
+            raise ValueError(f"game {GAME}'s final region is one cell per world; got {len(rows)} for {len(index)}")
+        y, x = np.unravel_index(flat, world.region.shape[1:])
+        return np.stack([x, y], axis=1)
+
+
+def first_goal_shares(policy: EnvPolicy, n: int = 200, *, seed: int = 0) -> dict[str, float | int]:
+    """On ``n`` fresh Game 2 layouts: ``named_first`` (the share of episodes whose first
+    goal stood on is the mission's first), ``no_goal`` (episodes that touched none), ``n``,
+    ``success`` (the share that finished)."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise ValueError(f"n must be a positive integer, got {n!r}")
+    probe = FirstGoal(policy, n)
+    seeds = layout_seeds(GAME, n, start=EVAL_SEED, heldout=False)
+    res = evaluate(probe, GAME, n, obs_type="image", action_type="discrete", seed=seeds)
+    return {
+        "named_first": float(np.mean(probe.first == 0)),
+        "no_goal": int(np.sum(probe.first < 0)),
+        "n": n,
+        "success": res.success_rate,
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("weights", type=Path, nargs="*", help="bc.pt or dagger.pt files of notebook 08's runs")
+    parser.add_argument("--n", type=int, default=200, help="fresh Game 2 layouts (default 200)")
+    parser.add_argument("--expert", action="store_true", help="also the noisy expert")
+    args = parser.parse_args(argv)
+    if not args.weights and not args.expert:
+        parser.error("give at least one weights file or --expert")
+    if args.n < 1:
+        parser.error(f"--n must be a positive integer, got {args.n}")
+    rows = [("expert", expert_policy(seed=0))] if args.expert else []
+    for path in args.weights:
+        if not path.is_file():
+            parser.error(f"{path} is not a file")
+        rows.append((str(path), MissionEnvPolicy(load_mission_policy(path), seed=0)))
+    for name, policy in rows:
+        s = first_goal_shares(policy, args.n)
+        print(f"{name}: named goal first {100 * s['named_first']:.1f}%, no goal {s['no_goal']} of {s['n']}, "
+              f"success {100 * s['success']:.1f}%")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
