@@ -78,11 +78,25 @@
 #   2.31x and 1.00x (Game 3 from 1.62x to 2.05x), and seed 1's Games 2 and 4 from 2.53x and
 #   1.26x to 2.39x and 1.13x.
 #
-# With both (the committed run), against the run before them: Game 2 2.42x [2.32, 2.53] from
+# With both (2026-12-21, the README's run c), against the run before them: Game 2 2.42x [2.32, 2.53] from
 # 3.21x [2.75, 3.85], Game 4 1.50x from 1.85x, Game 6 1.00x from 1.62x, Game 3 1.15x from
-# 1.24x, every game and seed at 98.0% success or more. Game 2's agent still does not read the
-# order it is given: it steps first on the named goal in about a third of fresh layouts, as
-# before (the README's notebook 08 section has the measurements).
+# 1.24x, every game and seed at 98.0% success or more. Game 2's agent still did not read the
+# order it was given: it stepped first on the named goal in about a third of fresh layouts,
+# as before.
+#
+# One change since (run d, this run): **every renaming, every epoch, 16 episodes a step**
+# (`AllGamesBudget.every_renaming`, `MissionBCConfig.batch_episodes` = 16). An epoch shows
+# each Game 2 demonstration image under all 5 of its renamings, not one drawn: about 1.9x
+# the states an epoch (Game 2's episodes are the longest) and about twice the CPU time. In
+# BC-only probes (seeds 0 and 1, all 11 games, 500 fresh layouts) it took Game 2 from 2.29x
+# and 2.52x the expert's steps to 1.89x and 1.61x at 8 episodes a step and to 1.33x and
+# 1.51x at 16, and the first step onto the named goal from 36% and 33% of 200 fresh layouts
+# to 73.5% and 64% (at 16). The larger batch alone, with one renaming, was worse on every
+# hard game (Game 2 4.34x and 3.06x): what helped is more of Game 2 in each step's data.
+# In this run (5 seeds) Game 2 is at 1.51x [1.40, 1.61] (from 2.42x), Game 4 at 1.32x [1.20, 1.42] (from 1.50x),
+# Game 3 at 1.19x [1.09, 1.31] (from 1.15x), and the agents step first on the named goal on
+# 73.0, 64.0, 74.0, 58.0, 57.5% of 200 fresh layouts (seeds 0-4; `python tools/first_goal.py`). The README's
+# notebook 08 section has every probe and the run-by-run history.
 #
 # Held-out missions (`visgail.studies.all_games.HELDOUT`): 20 of Game 8's 100 target cells,
 # 8 of Game 6's 36 offsets, and Game 2's order Goal2, Goal0, Goal1; each set is closed under
@@ -161,10 +175,12 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # ## Which runs get how many seeds
 #
 # One run (BC on 8,800 episodes at varied paces, evaluation on 11 x 500 layouts, held-out
-# sets, and for the agent one DAgger round with its evaluation) costs 14 to 16 core-minutes
-# for the agent (838-971 CPU-s) and 10 to 13 for an ablation (576-794 CPU-s) at 20 BC
-# epochs, on the machine this notebook's committed run used (an AMD EPYC with AVX2, no
-# AVX-512 or AMX); before the renaming and the averaging they were 845-914 and 621-773,
+# sets, and for the agent one DAgger round with its evaluation) costs 22 to 32 core-minutes
+# for the agent (1,345-1,930 CPU-s) and 16 to 21 for an ablation (989-1,266 CPU-s) at 20 BC
+# epochs with every renaming of Game 2, on the machine this notebook's committed run used
+# (an AMD EPYC with AVX2, no AVX-512 or AMX, slow that day: the same agent runs of seeds 0
+# and 1 took 1,218 and 1,211 CPU-s on another host of that name); with one renaming drawn
+# an epoch they were 838-971 and 576-794, before the renaming and the averaging 845-914 and 621-773,
 # with each repeated state computed at each showing 1,158-1,369 and 845-1,068 CPU-s there,
 # and without the varied paces 851-872 and 573-771.
 # **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`

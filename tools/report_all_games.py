@@ -29,9 +29,10 @@ def section_08(rep: Report, res: dict) -> None:
         if repeat
         else ""
     )
+    shown = "all of them every epoch" if budget.get("every_renaming") else "one drawn per epoch"
     rename = (
         "; Game 2's under the renamings of its three goals (recoloured in the frames, renamed in the mission, the "
-        "held-out order kept out), one drawn per epoch"
+        f"held-out order kept out), {shown}"
         if budget.get("rename_goals")
         else ""
     )
@@ -41,7 +42,8 @@ def section_08(rep: Report, res: dict) -> None:
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
         f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
-        f"(the mission text transformed with them){rename}, BC for {budget['bc']['epochs']} epochs{paces}{average}, "
+        f"(the mission text transformed with them){rename}, BC for {budget['bc']['epochs']} epochs at "
+        f"{budget['bc']['batch_episodes']} episodes a step{paces}{average}, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )
     rep.figure("08_per_game.png", "Success and steps relative to the expert per game, without and with DAgger")

@@ -193,15 +193,22 @@ BUDGETS: dict[str, AllGamesBudget] = {
     # fresh layouts) 100% success at 1.92x the expert's steps, from 98.0% at 2.61x. Weights
     # averaged (ema_decay 0.999) against the end point's swings between reruns. Together
     # (2026-12-21, 5 seeds): Game 2 2.42x from 3.21x, Game 4 1.50x from 1.85x, Game 6 1.00x
-    # from 1.62x, every game and seed at 98.0% success or more
+    # from 1.62x, every game and seed at 98.0% success or more. Then every renaming every
+    # epoch (every_renaming) at 16 episodes a step: in a BC-only probe (seeds 0 and 1,
+    # 2026-12-21) Game 2 1.33x and 1.51x from 2.29x and 2.52x, the first step on the named
+    # goal on 73.5% and 64% of fresh layouts from 36% and 33%, at about twice the CPU time
+    # (the README's notebook 08 section)
     "full": AllGamesBudget(
-        rename_goals=True, bc=MissionBCConfig(epochs=20, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999)
+        rename_goals=True,
+        every_renaming=True,
+        bc=MissionBCConfig(epochs=20, batch_episodes=16, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999),
     ),
     "quick": AllGamesBudget(
         n_demos=5,
         n_eval=8,
         eval_max_steps=20,
         rename_goals=True,
+        every_renaming=True,
         bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1, ema_decay=0.9),
     ),
 }
