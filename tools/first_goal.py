@@ -1,6 +1,7 @@
 """Does a Game 2 agent read the order it is given? The goal it steps on first.
 
-    python tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/<run>/bc.pt [...] [--n 200] [--expert]
+    python tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/full/film_discrete/seed0/bc.pt [...]
+        [--n 200] [--expert]
 
 Game 2's mission names three goals in order ("Go to Goal2, then Goal0, then Goal1"). On
 ``--n`` fresh layouts (the evaluation layouts of notebook 08, ``visgail.studies.all_games.
@@ -62,7 +63,7 @@ class FirstGoal(EnvPolicy):
         return np.stack([x, y], axis=1)
 
 
-def first_goal_shares(policy: EnvPolicy, n: int = 200, *, seed: int = 0) -> dict[str, float | int]:
+def first_goal_shares(policy: EnvPolicy, n: int = 200) -> dict[str, float | int]:
     """On ``n`` fresh Game 2 layouts: ``named_first`` (the share of episodes whose first
     goal stood on is the mission's first), ``no_goal`` (episodes that touched none), ``n``,
     ``success`` (the share that finished)."""
