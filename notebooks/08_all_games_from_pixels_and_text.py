@@ -117,7 +117,7 @@
 # %% tags=["parameters"]
 seed = 0  # first seed
 n_seeds = 5  # seeds of the agent, both action types (issue 10: at least 5)
-n_ablation_seeds = 2  # seeds of each ablation (discrete); see "Which runs get how many seeds"
+n_ablation_seeds = 5  # seeds of each ablation (discrete; issue 10: at least 5); see "Which runs get how many seeds"
 continuous = False  # also the agent with continuous moves (5 more runs; see "Continuous moves")
 quick = False  # tiny budgets (and 2 seeds) for the tests
 budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
@@ -184,8 +184,12 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # with each repeated state computed at each showing 1,158-1,369 and 845-1,068 CPU-s there,
 # and without the varied paces 851-872 and 573-771.
 # **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
-# adds 5 with continuous moves). **2 seeds, discrete:** each ablation (6 runs), enough to
-# see a game fall apart, not to rank close variants; the issue asks for 5.
+# adds 5 with continuous moves), and each ablation, discrete moves (15 runs), as the issue
+# asks. With 2 seeds an ablation's numbers moved between runs more than its verdict
+# (image only, Game 2: 89.6% in run c's seeds 0-1, 99.1% in run d's). The 9 ablation runs of
+# seeds 2-4 took 919-1,100 CPU-s each on an AMD EPYC with AVX2 (2026-12-21, a second
+# execution that read the other 11 runs from the cache: 5380 s wall); 20 runs from an empty
+# cache are about 24,000 CPU-s (their `cpu_s`), over 3 hours on two workers.
 
 # %%
 ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
