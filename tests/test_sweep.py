@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -57,6 +58,35 @@ def test_a_changed_context_recomputes_and_the_same_context_reads_the_cache(tmp_p
     assert sorted(CALLS) == [1, 3] and len(list(tmp_path.glob("noisy_mean-*.json"))) == 6
     stored = json.loads((tmp_path / f"{job_key(noisy_mean, JOBS[0], old)}.json").read_text())
     assert stored["context"] == old and stored["job"] == JOBS[0]
+
+
+def saved_mean(seed: int, save_dir: str) -> dict:
+    """A job that writes into a folder its arguments name (as a run's weights)."""
+    CALLS.append(seed)
+    Path(save_dir).mkdir(parents=True, exist_ok=True)
+    (Path(save_dir) / "weights.txt").write_text(str(seed))
+    return {"seed": seed}
+
+
+def test_a_moved_checkout_keeps_its_cache_and_a_moved_run_folder_does_not(tmp_path):
+    """Absolute paths among a job's arguments are keyed relative to the cache folder:
+    a tree of cache and run folders moved together is read back, not recomputed; a job
+    whose folder lies elsewhere relative to the cache is a new job."""
+    old, new = tmp_path / "old", tmp_path / "new"
+
+    def jobs(root):
+        return [{"seed": s, "save_dir": str(root / "runs" / f"seed{s}")} for s in (0, 1)]
+
+    first = run_sweep(saved_mean, jobs(old), cache_dir=old / "sweeps", workers=1, progress=False)
+    old.rename(new)
+    CALLS.clear()
+    again = run_sweep(saved_mean, jobs(new), cache_dir=new / "sweeps", workers=1, progress=False)
+    assert CALLS == [] and again == first
+    assert (new / "runs" / "seed1" / "weights.txt").read_text() == "1"
+    stored = json.loads(next((new / "sweeps").glob("saved_mean-*.json")).read_text())
+    assert stored["job"]["save_dir"] in ("../runs/seed0", "../runs/seed1")
+    run_sweep(saved_mean, jobs(tmp_path / "elsewhere"), cache_dir=new / "sweeps", workers=1, progress=False)
+    assert sorted(CALLS) == [0, 1]
 
 
 def test_a_damaged_or_foreign_cache_file_is_recomputed(tmp_path):

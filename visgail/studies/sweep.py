@@ -14,6 +14,9 @@ can run their >= 5 seeds per variant on both cores and survive interruption:
   KeyboardInterrupt, or a changed later cell) reads finished jobs back instead of
   recomputing them. Delete the folder to recompute. The file also stores the function
   name and the arguments, and a file whose stored arguments differ is recomputed;
+- an argument that is an absolute path (a run's weights folder) is keyed relative to
+  ``cache_dir`` (``portable_job``), so a checkout moved or copied elsewhere with its
+  ``runs/`` keeps its cache;
 - the hash also covers ``code_version()``, a digest of the library's source, so a rerun
   after an edit of ``visgail`` recomputes every job (and a notebook that derives a
   checkpoint folder from ``job_key`` starts a fresh one) instead of reading results the
@@ -74,6 +77,18 @@ def job_key(fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = 
     key |= {} if context is None else {"context": context}
     text = json.dumps(key, sort_keys=True)
     return f"{fn.__name__}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
+
+
+def portable_job(job: dict[str, Any], cache_dir: str | Path) -> dict[str, Any]:
+    """``job`` as its cache key and file hold it: each value that is an absolute path
+    string written relative to ``cache_dir`` (``os.path.relpath``, POSIX separators), the
+    other values as they are. Keyed so, ``/a/runs/x`` with its cache in ``/a/sweeps`` and
+    ``/b/runs/x`` with its cache in ``/b/sweeps`` are one job: moving the tree moves both."""
+    base = Path(cache_dir).resolve()
+    return {
+        k: Path(os.path.relpath(Path(v).resolve(), base)).as_posix() if isinstance(v, str) and os.path.isabs(v) else v
+        for k, v in job.items()
+    }
 
 
 def _read(path: Path, fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> dict | None:
@@ -210,8 +225,9 @@ def run_sweep(
     cache = Path(cache_dir) if cache_dir is not None else None
     if cache is not None:
         cache.mkdir(parents=True, exist_ok=True)
-    paths = [cache / f"{job_key(fn, job, context)}.json" if cache is not None else None for job in jobs]
-    results: list[dict | None] = [_read(p, fn, job, context) if p is not None else None for p, job in zip(paths, jobs)]
+    keyed = [portable_job(job, cache) if cache is not None else job for job in jobs]
+    paths = [cache / f"{job_key(fn, job, context)}.json" if cache is not None else None for job in keyed]
+    results: list[dict | None] = [_read(p, fn, job, context) if p is not None else None for p, job in zip(paths, keyed)]
     todo = [i for i, r in enumerate(results) if r is None]
     bar = tqdm(
         total=len(jobs), initial=len(jobs) - len(todo), desc=desc or fn.__name__, unit="run", disable=not progress
@@ -220,7 +236,7 @@ def run_sweep(
     def done(i: int, result: dict) -> None:
         if not isinstance(result, dict):
             raise TypeError(f"{fn.__name__} returned {type(result).__name__}, expected a dict")
-        text = _serialise(fn, jobs[i], result, context)
+        text = _serialise(fn, keyed[i], result, context)
         if paths[i] is not None:
             with atomic_write(paths[i]) as f:
                 f.write(text.encode())
