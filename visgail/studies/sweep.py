@@ -72,7 +72,9 @@ def code_version(root: str | Path | None = None) -> str:
 
 def job_key(fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> str:
     """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)`` under this
-    ``code_version()`` (and of ``context``, when given: see ``run_sweep``)."""
+    ``code_version()`` (and of ``context``, when given: see ``run_sweep``). ``run_sweep``
+    keys ``portable_job(job, cache_dir)``, which is ``job`` itself unless an argument is
+    an absolute path."""
     key = {"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "code": code_version()}
     key |= {} if context is None else {"context": context}
     text = json.dumps(key, sort_keys=True)
