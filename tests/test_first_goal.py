@@ -34,9 +34,16 @@ def test_the_expert_reads_the_order_and_a_random_walk_does_not():
     assert walk["named_first"] * walk["n"] / touched < 0.55  # about a third among those
 
 
+def test_the_continuous_expert_reads_the_order_too():
+    expert = first_goal.first_goal_shares(expert_policy(seed=0), 50, action_type="continuous")
+    assert expert["success"] == 1.0 and expert["named_first"] >= 0.8
+
+
 def test_bad_n_is_refused_and_the_cli_needs_something_to_measure(capsys):
     with pytest.raises(ValueError, match="n must be a positive integer"):
         first_goal.first_goal_shares(expert_policy(seed=0), 0)
+    with pytest.raises(ValueError, match="unknown action_type 'diagonal'"):
+        first_goal.first_goal_shares(expert_policy(seed=0), 10, action_type="diagonal")
     with pytest.raises(SystemExit):
         first_goal.main([])
     assert "at least one weights file or --expert" in capsys.readouterr().err
