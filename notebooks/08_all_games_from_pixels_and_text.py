@@ -118,7 +118,7 @@
 seed = 0  # first seed
 n_seeds = 5  # seeds of the agent, both action types (issue 10: at least 5)
 n_ablation_seeds = 5  # seeds of each ablation (discrete; issue 10: at least 5); see "Which runs get how many seeds"
-continuous = False  # also the agent with continuous moves (5 more runs; see "Continuous moves")
+continuous = True  # also the agent with continuous moves (5 runs; see "Continuous moves")
 quick = False  # tiny budgets (and 2 seeds) for the tests
 budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
@@ -183,13 +183,15 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # an epoch they were 838-971 and 576-794, before the renaming and the averaging 845-914 and 621-773,
 # with each repeated state computed at each showing 1,158-1,369 and 845-1,068 CPU-s there,
 # and without the varied paces 851-872 and 573-771.
-# **5 seeds:** the agent (FiLM + memory) with its DAgger row, discrete moves (5 runs; `continuous = True`
-# adds 5 with continuous moves), and each ablation, discrete moves (15 runs), as the issue
-# asks. With 2 seeds an ablation's numbers moved between runs more than its verdict
-# (image only, Game 2: 89.6% in run c's seeds 0-1, 99.1% in run d's). The 9 ablation runs of
-# seeds 2-4 took 919-1,100 CPU-s each on an AMD EPYC with AVX2 (2026-12-21, a second
-# execution that read the other 11 runs from the cache: 5380 s wall); 20 runs from an empty
-# cache are about 24,000 CPU-s (their `cpu_s`), over 3 hours on two workers.
+# **5 seeds:** the agent (FiLM + memory) with its DAgger row in both action types (10 runs;
+# `continuous = False` leaves out the 5 with continuous moves), and each ablation, discrete
+# moves (15 runs), as the issue asks. With 2 seeds an ablation's numbers moved between runs
+# more than its verdict (image only, Game 2: 89.6% in run c's seeds 0-1, 99.1% in run d's).
+# On an AMD EPYC with AVX2 (2026-12-21) the 9 ablation runs of seeds 2-4 took 919-1,100
+# CPU-s each (an execution that read the other 11 runs from the cache: 5380 s wall), and the
+# 5 continuous runs 1,032-1,155 CPU-s each (one that read the 20 discrete runs: 3276 s wall).
+# 25 runs from an empty cache are about 29,300 CPU-s (their `cpu_s`), over 4 hours on two
+# workers.
 
 # %%
 ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
@@ -353,16 +355,27 @@ for r in gallery.values():  # one viewer per game, its mission in the caption
 # %% [markdown]
 # ## Continuous moves
 #
-# The committed run trains the discrete agent only (`continuous = False`). In an earlier
-# full sweep (2026-12-16) the continuous agent (same network, a Gaussian head, BC on 4,400 episodes,
-# the four flips only then, 10 epochs) had not learned: seed 0's BC policy reached Game 1's goal on 22% of 50
-# fresh layouts (49x the expert's steps), Game 2 on 0%, Game 4 on 32%, Game 9 on 62%, and its
-# capped episodes made the evaluation itself too long for the notebook's budget (its learned
-# std was still 0.54). A probe with the same seed and another batch order left the same
-# plateau at epoch 3: Game 1 100% at 2.6x after 10 epochs and 1.57x after 20, Game 4 86% then
-# 82%, Game 9 100% (2.4x after 20). So continuous BC sits on a plateau of varying length
-# before it learns, and 10 epochs are not enough to leave it reliably; a longer continuous
-# budget is the next step. `continuous = True` runs it as it stands.
+# The same network with a Gaussian head, the same data and recipe, 5 seeds (2026-12-21; the
+# numbers are in the tables above and `per_game_by_action_type["continuous"]`). BC alone
+# reaches 95% success on 10 of the 11 games; Game 2 is at 75.8% [67.0, 84.7] (seeds
+# 64.4-90.2%). Steps are within 1.2x of the expert's on 5 games (1, 5, 7, 10, 11: 1.04-1.17x),
+# and far beyond on the games with a detour or an order: Game 2 8.86x, Game 3 5.00x, Game 4
+# 4.25x, Game 8 2.29x, Game 9 2.12x, Game 6 1.26x. The held-out order of Game 2 is at 71.1%.
+# Here, unlike with discrete moves, one DAgger round (about 15,800 expert labels) does a lot:
+# Games 3, 8, 9 and 6 go to 1.74x, 1.12x, 1.32x and 1.08x, Game 2 to 91.4% at 6.15x, Game 4
+# to 97.6% at 3.60x, Game 2's held-out order to 90.2%.
+#
+# The reading is not what fails. On 200 fresh Game 2 layouts the continuous agents step
+# first on the goal the mission names first about as often as the discrete ones (`python
+# tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt
+# --expert --action-type continuous`; the README's notebook 08 section has the shares). Their failed
+# episodes (seed 0's BC agent, its first 4 failures on fresh layouts, drawn by a scratch
+# script; the same on Games 3 and 4) loop round the grid near its edges and pass the goals by: states no demonstration visits, where
+# BC has nothing to copy. That is the covariate shift DAgger's labels repair, which is why
+# the DAgger row gains most here. With discrete moves the agent sits on one of 100 cells, so
+# its frames stay closer to the demonstrated ones (our reading, not measured). An earlier
+# full sweep (2026-12-16, the four flips only, 10 epochs) had not learned at all: Game 1 at
+# 22% success.
 
 # %% [markdown]
 # ## Targets and the results file

@@ -41,8 +41,11 @@ def test_results_hold_every_game_in_the_issue_shape(run08):
                 assert_ci_row(row["success"], 2)
                 assert_ci_row(row["ratio"], 2)
                 assert all(0.0 <= s <= 1.0 for s in row["success"]["values"]) and row["ratio"]["mean"] > 0
-    assert res["per_game"] == res["per_game_by_action_type"]["discrete"]
-    assert res["expert_queries"]["bc"] == 0 and all(v > 0 for v in res["expert_queries"]["dagger_discrete"]["values"])
+    assert set(res["per_game_by_action_type"]) == set(res["action_types"]) == {"discrete", "continuous"}
+    assert res["per_game"] == res["per_game_by_action_type"]["discrete"] and res["per_game_action_type"] == "discrete"
+    assert res["expert_queries"]["bc"] == 0
+    for a in res["action_types"]:
+        assert all(v > 0 for v in res["expert_queries"][f"dagger_{a}"]["values"])
     assert set(res["ablations"]) == {"no_memory", "concat", "image_only"}
     assert all(set(t) == GAMES for t in res["ablations"].values())
     assert set(res["heldout_missions"]) == {"2", "6", "8"} and len(res["heldout_missions"]["8"]) == 20

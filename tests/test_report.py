@@ -277,6 +277,9 @@ def test_all_games_section_verdicts_follow_the_numbers(tmp_path):
     worse["per_game_by_action_type"]["discrete"]["3"]["bc"]["ratio"]["mean"] = 1.3
     worse["per_game_by_action_type"]["discrete"]["8"]["heldout"]["success"]["mean"] = 0.5
     text = report(tmp_path, {"08_all_games_from_pixels_and_text": worse})
-    assert line(text, "discrete: at least 95% success on each").endswith("| not met (games 9) |")
-    assert line(text, "discrete: at least 90% success on the held-out").endswith("| not met (games 8) |")
-    assert line(text, "discrete: at most 1.2x").endswith("| not met (games 3) |")
+    assert line(text, "discrete: at least 95% success on each").endswith("| not met (game 9) |")
+    assert line(text, "discrete: at least 90% success on the held-out").endswith("| not met (game 8) |")
+    assert line(text, "discrete: at most 1.2x").endswith("| not met (game 3) |")
+    worse["per_game_by_action_type"]["discrete"]["10"]["bc"]["success"]["mean"] = 0.8
+    text = report(tmp_path, {"08_all_games_from_pixels_and_text": worse})  # named in numeric order
+    assert line(text, "discrete: at least 95% success on each").endswith("| not met (games 9, 10) |")

@@ -42,9 +42,10 @@ def main(argv: list[str] | None = None) -> int:
         "--timeout",
         type=int,
         default=None,
-        help="per-cell timeout in seconds, a guard against a hung kernel (default: 10800 at the cpu budget, "
-        "where notebook 08's one sweep cell runs about 75 minutes on 2 cores; 172800 at the paper budget, "
-        "whose training cells run for hours)",
+        help="per-cell timeout in seconds, a guard against a hung kernel (default: 86400 at the cpu budget, "
+        "where notebook 08's one sweep cell holds about 31,000 CPU-s of runs from an empty cache, over 4 hours "
+        "on 2 cores and longer beside another notebook; 172800 at the paper budget, whose training cells run "
+        "for hours)",
     )
     parser.add_argument(
         "--budget", default="cpu", help=f"budget profile, one of {list(BUDGETS)} (default cpu; see visgail.budgets)"
@@ -80,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
         kernel_name="python3",
         cwd=str(paths.NOTEBOOKS),
         progress_bar=False,
-        execution_timeout=args.timeout or (10800 if params.get("budget", "cpu") == "cpu" else 172800),
+        execution_timeout=args.timeout or (86400 if params.get("budget", "cpu") == "cpu" else 172800),
         start_timeout=60,
     )
     print(f"{args.name}: {time.perf_counter() - start:.1f} s wall", flush=True)

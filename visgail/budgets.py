@@ -10,8 +10,9 @@ iterations, 1000 BC iterations on batches of 1600 at Adam 1e-4, 150 GAIL iterati
 Section 4.2, and InfoGAIL's rollouts of 10 paths run to the 300-step cap. Notebooks 06-08
 go beyond the paper: their ``"paper"`` profile runs the GAIL parts of their studies at
 the same InfoGAIL sizes, and otherwise the sizes their issues asked for where the CPU
-profile cuts them (07: 1,000,000 policy steps a run; 08: 5 seeds for every ablation,
-continuous moves too).
+profile cuts them (07: 1,000,000 policy steps for every run, not only the headline
+runs; 08 sets its 5 ablation seeds and continuous moves, the values its CPU profile has
+run since 2026-12-21, so that the paper profile keeps them should the CPU one be cut).
 
 A ``"paper"`` run writes to ``figures/paper/``, ``results/paper/`` and ``runs/paper/``
 (``visgail.paths.output_dirs``), so the committed CPU results stay as they are.
