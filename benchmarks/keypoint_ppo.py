@@ -23,7 +23,7 @@ import torch
 
 from visgail.env.datasets import generate_dataset
 from visgail.learn.adversarial import GANConfig
-from visgail.learn.gail import GAILConfig, gail_step
+from visgail.learn.gail import GAILConfig, gail_step, prepared_expert
 from visgail.learn.gail_config import build_models, make_env
 from visgail.learn.ppo import PPOConfig
 from visgail.learn.rollout import start_rollout
@@ -51,6 +51,7 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
     venv = make_env(CONFIG)
     try:
         models = build_models(CONFIG, venv.single_observation_space.shape, seed=seed)
+        expert = prepared_expert(models.policy.encoder, expert)  # once, as train_gail does
         state = start_rollout(venv, seed)
         rows = []
         for i in range(repeats + 1):
