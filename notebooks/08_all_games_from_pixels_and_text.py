@@ -373,7 +373,11 @@ for r in gallery.values():  # one viewer per game, its mission in the caption
 # script; the same on Games 3 and 4) loop round the grid near its edges and pass the goals by: states no demonstration visits, where
 # BC has nothing to copy. That is the covariate shift DAgger's labels repair, which is why
 # the DAgger row gains most here. With discrete moves the agent sits on one of 100 cells, so
-# its frames stay closer to the demonstrated ones (our reading, not measured). An earlier
+# its frames stay closer to the demonstrated ones (our reading, not measured). Probes after
+# this run (BC only, seeds 0 and 1, not yet in this notebook; the README's notebook 08
+# section) tested the coverage without expert labels: demonstrations rolled out with the
+# expert's noise at std 0.3 instead of 0.1 and labelled with its noise-free move (DART) put
+# every game at 97.5% success or more and Games 1, 5-8, 10 and 11 at 1.01-1.04x. An earlier
 # full sweep (2026-12-16, the four flips only, 10 epochs) had not learned at all: Game 1 at
 # 22% success.
 
