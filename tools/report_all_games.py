@@ -17,14 +17,11 @@ def _verdict(games: list[str]) -> str:
     return "met" if not games else f"not met (game{'s' if len(games) > 1 else ''} {', '.join(games)})"
 
 
-def _in_order(table: dict) -> list[str]:
-    """The game keys of ``table`` (numbers as strings, as JSON holds them) in numeric order."""
-    return sorted(table, key=int)
-
-
 @guarded("Beyond · All 11 games from pixels and the mission text (issue 10)", "08_all_games_from_pixels_and_text")
 def section_08(rep: Report, res: dict) -> None:
-    seeds, tables = res["seeds"], res["per_game_by_action_type"]
+    seeds = res["seeds"]
+    # per action type, the games in numeric order (JSON holds their numbers as strings: 1, 10, 11, 2, ...)
+    tables = {a: {g: t[g] for g in sorted(t, key=int)} for a, t in res["per_game_by_action_type"].items()}
     budget = res["config"]["budget"]
     images = "images under the square's 8 symmetries" if budget.get("transpose") else "mirror images"
     repeat = budget["bc"].get("repeat_states", 0.0)
@@ -55,17 +52,16 @@ def section_08(rep: Report, res: dict) -> None:
     for a, t in tables.items():
         rep.add("", f"**{a}**", "", "| Game | BC success | BC ratio | DAgger success | DAgger ratio |",
                 "|---|---|---|---|---|")  # fmt: skip
-        for g in _in_order(t):
-            e = t[g]
+        for g, e in t.items():
             rep.add(
                 f"| {g} | {ci(e['bc']['success'], 1, True)} | {ci(e['bc']['ratio'], 2)} | "
                 f"{ci(e['dagger']['success'], 1, True)} | {ci(e['dagger']['ratio'], 2)} |"
             )
     rep.table()
     for a, t in tables.items():
-        low = [g for g in _in_order(t) if t[g]["bc"]["success"]["mean"] < SUCCESS]
-        slow = [g for g in _in_order(t) if t[g]["bc"]["ratio"]["mean"] > RATIO]
-        held = {g: t[g]["heldout"]["success"] for g in _in_order(t) if "heldout" in t[g]}
+        low = [g for g, e in t.items() if e["bc"]["success"]["mean"] < SUCCESS]
+        slow = [g for g, e in t.items() if e["bc"]["ratio"]["mean"] > RATIO]
+        held = {g: e["heldout"]["success"] for g, e in t.items() if "heldout" in e}
         worst = min(t.values(), key=lambda e: e["bc"]["success"]["mean"])["bc"]["success"]["mean"]
         rep.row(f"{a}: at least {SUCCESS:.0%} success on each of the 11 games, no DAgger", "(our target)",
                 f"{11 - len(low)} of 11 games; lowest game mean {worst:.1%}", _verdict(low))  # fmt: skip
@@ -88,7 +84,7 @@ def section_08(rep: Report, res: dict) -> None:
         "| Game | " + " | ".join(res["ablations"]) + " |",
         "|---" * (len(res["ablations"]) + 1) + "|",
     )
-    for g in _in_order(tables["discrete"]):
+    for g in tables["discrete"]:
         cells = [f"{v[g]['success']['mean']:.1%}, {v[g]['ratio']['mean']:.2f}x" for v in res["ablations"].values()]
         rep.add(f"| {g} | " + " | ".join(cells) + " |")
     rep.figure("08_gallery.png", "One rollout per game of seed 0's discrete agent")
