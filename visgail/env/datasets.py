@@ -21,7 +21,7 @@ from tqdm.auto import tqdm
 from visgail import paths
 from visgail.atomic import atomic_write
 from visgail.env.constants import MAX_STEPS
-from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world
+from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world, heading_actions
 from visgail.env.games import get_game
 from visgail.env.registry import GAMES
 
@@ -46,6 +46,9 @@ class DatasetMeta:
     goal_pos: tuple[int, int] | None
     spawn_radius: float | None
     max_steps: int
+    clean_labels: bool = False
+    """Whether ``actions`` are the expert's noise-free moves at the visited states (DART)
+    rather than the noisy moves it took; files written before this field read ``False``."""
 
 
 @dataclass(frozen=True)
@@ -108,9 +111,16 @@ def generate_dataset(
     goal_pos: tuple[int, int] | None = None,
     spawn_radius: float | None = None,
     max_steps: int = MAX_STEPS,
+    clean_labels: bool = False,
     progress: bool = False,
 ) -> ExpertDataset:
-    """Roll out the noisy expert once in each of ``n_trajectories`` random layouts."""
+    """Roll out the noisy expert once in each of ``n_trajectories`` random layouts.
+
+    ``actions[t]`` is the move the expert took (its heading plus noise of std
+    ``noise_std``), or with ``clean_labels`` its noise-free move in the same state: DART
+    (Laskey et al. 2017, "DART: Noise Injection for Robust Imitation Learning"), where the
+    noise widens the states visited and the labels stay the supervisor's. The rollouts, and
+    so ``observations``, are the same either way."""
     get_game(game)
     if isinstance(n_trajectories, bool) or not isinstance(n_trajectories, (int, np.integer)) or n_trajectories < 1:
         raise ValueError(f"n_trajectories must be a positive integer, got {n_trajectories!r}")
@@ -133,9 +143,10 @@ def generate_dataset(
     world_state = find_world(env)
     bar = tqdm(total=n_trajectories, desc=f"expert data, game {game}", disable=not progress, unit="traj")
     while active.any():
+        label = heading_actions(world_state) if clean_labels else None
         act = expert(env)
         chunks_obs.append(obs[active])
-        chunks_act.append(act[active])
+        chunks_act.append((act if label is None else label)[active])
         chunks_pos.append(world_state.agent[active].astype(np.float32))
         chunks_world.append(np.nonzero(active)[0])
         obs, _, terminated, truncated, info = env.step(act)
@@ -158,6 +169,7 @@ def generate_dataset(
         None if goal_pos is None else (int(goal_pos[0]), int(goal_pos[1])),
         None if spawn_radius is None else float(spawn_radius),
         int(max_steps),
+        bool(clean_labels),
     )
     return ExpertDataset(
         observations=np.concatenate(chunks_obs)[order],
@@ -211,6 +223,7 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
         raise DatasetError(f"{path} has dataset version {header['version']}, this code reads {VERSION}")
     m = header["meta"]
     m["goal_pos"] = None if m["goal_pos"] is None else tuple(m["goal_pos"])
+    m.setdefault("clean_labels", False)  # written before DART labels existed
     meta = DatasetMeta(**m)
     starts, obs, act = arrays["episode_starts"], arrays["observations"], arrays["actions"]
     n = meta.n_trajectories
@@ -248,7 +261,8 @@ def expert_dataset(
     """Load the dataset with these parameters from ``directory`` (default
     ``visgail.paths.DATA``), generating and saving it first if it is not there."""
     ds_args = dict(obs_type=obs_type, action_type=action_type, seed=seed, **options)
-    tag = "_".join(f"{k}-{v}" for k, v in sorted(ds_args.items()) if v is not None).replace(" ", "")
+    tag = "_".join(f"{k}-{v}" for k, v in sorted(ds_args.items()) if v is not None and v is not False)
+    tag = tag.replace(" ", "")  # False (clean_labels' default) is left out: older files keep their names
     path = Path(directory or paths.DATA) / f"game{game}_n{n_trajectories}_{tag}.npz"
     if path.exists():
         want = {"game": game, "n_trajectories": n_trajectories, **{k: v for k, v in ds_args.items()}}

@@ -104,6 +104,7 @@ def demonstrations(
     transpose: bool = False,
     rename: bool = False,
     every_renaming: bool = False,
+    dart_noise_std: float | None = None,
     data_dir: str | None = None,
 ) -> Episodes:
     """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
@@ -118,14 +119,16 @@ def demonstrations(
     (``Episodes.groups``): an epoch of ``train_bc`` shows one renaming of each, drawn anew,
     so the epoch's size stays and each layout is seen with several orders; with
     ``every_renaming`` too, ungrouped: an epoch shows every renaming of each (5x the game's
-    episodes)."""
+    episodes). With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
+    noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``)."""
     if every_renaming and not rename:
         raise ValueError("every_renaming=True needs rename=True: there are no renamings to show")
     copies = symmetry_count(mirror=mirror, transpose=transpose)
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
+    dart = {} if dart_noise_std is None else dict(noise_std=float(dart_noise_std), clean_labels=True)
     ds = expert_dataset(
-        game, draw, obs_type="image", action_type=action_type, seed=start, directory=data_dir, progress=False
+        game, draw, obs_type="image", action_type=action_type, seed=start, directory=data_dir, progress=False, **dart
     )
     g = get_game(game)
     layouts = [g.sample(seeding.np_random(start + i)[0]) for i in range(draw)]
@@ -176,12 +179,24 @@ class AllGamesBudget:
     of notebook 08's full budget then holds about 1.9x the states (139,000-141,000, not
     73,000) and costs about twice the CPU time; the README's notebook 08 section has what
     it measured."""
+    dart: tuple[str, ...] = ()
+    """Action types whose demonstrations are DART's (Laskey et al. 2017): the expert is
+    rolled out with noise ``dart_noise_std`` and every state it visits is labelled with its
+    noise-free move (``demonstrations(dart_noise_std=...)``), so that BC sees the states
+    just off the expert's path and how to get back. The others get the noisy expert's own
+    moves (noise ``visgail.env.expert.DEFAULT_NOISE_STD``)."""
+    dart_noise_std: float = 0.3
+    """The DART rollouts' noise std per action component (the expert's own: 0.1)."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
         symmetry_count(mirror=self.mirror, transpose=self.transpose)
         if self.every_renaming and not self.rename_goals:
             raise ValueError("every_renaming=True needs rename_goals=True: there are no renamings to show")
+        if isinstance(self.dart, str) or not set(self.dart) <= set(ACTION_TYPES):
+            raise ValueError(f"dart must be a tuple of action types from {list(ACTION_TYPES)}, got {self.dart!r}")
+        if not (np.isfinite(self.dart_noise_std) and self.dart_noise_std > 0):
+            raise ValueError(f"dart_noise_std must be a finite number > 0, got {self.dart_noise_std!r}")
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
@@ -197,10 +212,14 @@ BUDGETS: dict[str, AllGamesBudget] = {
     # epoch (every_renaming) at 16 episodes a step: in a BC-only probe (seeds 0 and 1,
     # 2026-12-21) Game 2 1.33x and 1.51x from 2.29x and 2.52x, the first step on the named
     # goal on 73.5% and 64% of fresh layouts from 36% and 33%, at about twice the CPU time
-    # (the README's notebook 08 section)
+    # (the README's notebook 08 section). Continuous moves: DART demonstrations (noise 0.3,
+    # noise-free labels): in a BC-only probe (seeds 0 and 1, 200 fresh layouts, 2026-12-21)
+    # every game at >= 97.5% success, Game 2 at 2.40x and 2.52x (from 10.50x and 10.37x at
+    # 65% success), Game 3 at 1.20x and 1.04x (the README's notebook 08 section)
     "full": AllGamesBudget(
         rename_goals=True,
         every_renaming=True,
+        dart=("continuous",),
         bc=MissionBCConfig(epochs=20, batch_episodes=16, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999),
     ),
     "quick": AllGamesBudget(
@@ -209,6 +228,7 @@ BUDGETS: dict[str, AllGamesBudget] = {
         eval_max_steps=20,
         rename_goals=True,
         every_renaming=True,
+        dart=("continuous",),
         bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1, ema_decay=0.9),
     ),
 }
@@ -297,6 +317,7 @@ def run_all_games(
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
+                        dart_noise_std=b.dart_noise_std if action_type in b.dart else None,
                         data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
