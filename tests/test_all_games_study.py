@@ -59,10 +59,31 @@ def test_bad_input_is_named_before_any_work():
         run_all_games("film", 0, games=(12,))
     with pytest.raises(ValueError, match="transpose=True needs mirror=True"):
         AllGamesBudget(mirror=False, transpose=True)
+    for dart in ("continuous", ("diagonal",)):
+        with pytest.raises(ValueError, match=r"dart must be a tuple of action types from \['continuous', 'discrete'\]"):
+            AllGamesBudget(dart=dart)
+    for noise in (0.0, -0.3, float("nan")):
+        with pytest.raises(ValueError, match="dart_noise_std must be a finite number > 0"):
+            AllGamesBudget(dart_noise_std=noise)
     policy = MissionPolicy(discrete=True)
     sizes = [len(demonstrations(1, 3, action_type="discrete", seed=0, policy=policy, mirror=m, transpose=t))
              for m, t in ((False, False), (True, False), (True, True))]  # fmt: skip
     assert sizes == [3, 12, 24]
+
+
+def test_dart_demonstrations_share_the_states_and_relabel_the_moves(tmp_path):
+    policy = MissionPolicy(discrete=False)
+    kw = dict(action_type="continuous", seed=0, policy=policy, data_dir=str(tmp_path))
+    plain = demonstrations(4, 3, **kw)
+    dart = demonstrations(4, 3, dart_noise_std=0.3, **kw)
+    again = demonstrations(4, 3, dart_noise_std=0.3, **kw)  # from the cache
+    assert np.array_equal(dart.actions, again.actions)
+    assert len(plain) == len(dart) == 3 and plain.missions == dart.missions
+    # noisier rollouts, noise-free labels: unit headings (or the exact last step), not the
+    # noisy expert's moves, which are clipped to the box but rarely of length 1
+    norms, plain_norms = (np.linalg.norm(d.actions.numpy(), axis=1) for d in (dart, plain))
+    assert ((np.abs(norms - 1) < 1e-5) | (norms < 1)).all()
+    assert np.mean(np.abs(norms - 1) < 1e-5) > 0.8 > np.mean(np.abs(plain_norms - 1) < 1e-5)
 
 
 def test_quick_continuous_run_has_the_documented_shape_and_loadable_weights(tmp_path):

@@ -118,3 +118,60 @@ def test_summary_counts_the_rows_and_the_successes(small):
     assert s["mean_length"] == pytest.approx(s["n_states"] / s["n_trajectories"])
     assert s["success_rate"] == pytest.approx(np.mean(small.successes))
     assert 0.0 <= s["success_rate"] <= 1.0
+
+
+def test_clean_labels_keep_the_noisy_rollout_and_label_it_with_the_noise_free_moves(tmp_path):
+    """DART (``clean_labels``): the same states as the noisy rollout, each labelled with the
+    expert's noise-free move there; the flag travels with the file and names the cache."""
+    from visgail.env.constants import MAX_STEPS
+    from visgail.env.expert import heading_actions
+
+    kw = dict(obs_type="manyhot", action_type="continuous", seed=4, noise_std=0.3)
+    noisy = generate_dataset(3, 12, **kw)
+    clean = generate_dataset(3, 12, clean_labels=True, **kw)
+    assert clean.meta.clean_labels and not noisy.meta.clean_labels
+    for field in ("observations", "positions", "episode_starts", "successes"):
+        assert np.array_equal(getattr(clean, field), getattr(noisy, field))
+    assert np.abs(clean.actions - noisy.actions).max() > 0.1
+    # relabel by hand: replay the noisy moves and ask the noise-free expert at each state
+    import gymnasium as gym
+
+    import visgail
+    from visgail.env.expert import find_world
+
+    env = gym.make(visgail.GAMES[3], obs_type="manyhot", action_type="continuous", max_steps=MAX_STEPS)
+    for i in (0, 5, 11):
+        env.reset(seed=4 + i)
+        _, moves = noisy.trajectory(i)
+        labels = []
+        for a in moves:
+            labels.append(heading_actions(find_world(env))[0])
+            env.step(a)
+        assert np.allclose(np.array(labels), clean.trajectory(i)[1])
+    path = save_dataset(clean, tmp_path / "c.npz")
+    assert load_dataset(path, expect={"clean_labels": True}).meta == clean.meta
+    with pytest.raises(DatasetError, match="clean_labels=True, expected False"):
+        load_dataset(path, expect={"clean_labels": False})
+
+
+def test_files_written_before_clean_labels_read_as_the_noisy_moves(small, tmp_path):
+    import json
+
+    path = save_dataset(small, tmp_path / "old.npz")
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    header = json.loads(str(arrays["header"]))
+    del header["meta"]["clean_labels"]
+    arrays["header"] = np.array(json.dumps(header))
+    np.savez_compressed(path, **arrays)
+    assert load_dataset(path, expect={"clean_labels": False}).meta == small.meta
+
+
+def test_the_cache_keeps_clean_and_noisy_labels_apart(tmp_path):
+    kw = dict(obs_type="manyhot", action_type="continuous", seed=1, directory=tmp_path, progress=False)
+    plain = expert_dataset(1, 4, **kw)
+    dart = expert_dataset(1, 4, noise_std=0.3, clean_labels=True, **kw)
+    names = sorted(p.name for p in tmp_path.glob("*.npz"))
+    assert names == ["game1_n4_action_type-continuous_clean_labels-True_noise_std-0.3_obs_type-manyhot_seed-1.npz",
+                     "game1_n4_action_type-continuous_obs_type-manyhot_seed-1.npz"]  # fmt: skip
+    assert dart.meta.clean_labels and not plain.meta.clean_labels
