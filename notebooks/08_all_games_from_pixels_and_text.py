@@ -38,7 +38,9 @@
 # - memory: a 16-wide GRU over time steps, zeroed at every episode start, for what the frame
 #   does not show (Game 2's goals visited so far, Game 4's corner).
 #
-# Data: 100 noisy-expert demonstrations per game (1,100), none with a held-out mission, each
+# Data: 100 noisy-expert demonstrations per game (1,100), none with a held-out mission (with
+# continuous moves DART's: the expert rolled out at noise std 0.3, not 0.1, each state it
+# visits labelled with its noise-free move; `AllGamesBudget.dart`, see "Continuous moves"), each
 # with its seven images under the square's other symmetries (the flips and the transposes),
 # the mission text transformed with it ("left" <-> "right" and "left" <-> "up", "north" <->
 # "south" and "west" <-> "north", Game 6's offsets, Game 7's corner, Game 8's cell;
@@ -189,9 +191,9 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # more than its verdict (image only, Game 2: 89.6% in run c's seeds 0-1, 99.1% in run d's).
 # On an AMD EPYC with AVX2 (2026-12-21) the 9 ablation runs of seeds 2-4 took 919-1,100
 # CPU-s each (an execution that read the other 11 runs from the cache: 5380 s wall), and the
-# 5 continuous runs 1,032-1,155 CPU-s each (one that read the 20 discrete runs: 3276 s wall).
-# 25 runs from an empty cache are about 29,300 CPU-s (their `cpu_s`), over 4 hours on two
-# workers.
+# 5 continuous runs on DART demonstrations 762-1,139 CPU-s each (one that read the 20
+# discrete runs: 2783 s wall). 25 runs from an empty cache are about 28,700 CPU-s (their
+# `cpu_s`), about 4 hours on two workers.
 
 # %%
 ACTION_TYPES = ("discrete", "continuous") if continuous else ("discrete",)
@@ -324,62 +326,72 @@ plt.show()
 # %% [markdown]
 # ## A rollout per game
 #
-# Seed 0's discrete BC agent on one fresh layout per game (layout seed 2,000,000 + game),
-# sampled actions. One widget per game steps through its episode, mission shown; the figure
-# shows each first frame and the path walked.
+# Seed 0's BC agent on one fresh layout per game (layout seed 2,000,000 + game), sampled
+# actions, for each action type run. One widget per game steps through the discrete
+# agent's episode, mission shown; the figures show each first frame and the path walked
+# (`08_gallery.png` discrete, `08_gallery_continuous.png` continuous).
 
 # %%
-policy = load_mission_policy(run_root / "runs" / study / "film_discrete" / f"seed{seed}" / "bc.pt")
-gallery = {}
-for g in ALL_GAMES:
-    env = gym.make(GAMES[g], obs_type="image", action_type="discrete", render_mode="rgb_array")
-    actor = MissionEnvPolicy(policy, seed=seed)
-    gallery[g] = record_rollout(env, lambda e, a=actor: a.act(e, np.arange(1))[0], seed=2_000_000 + g, max_steps=60)
-    env.close()
-fig = plot_game_gallery(
-    [r.frames[0] for r in gallery.values()],
-    [
-        f"{g}: {r.mission}\n{len(r.actions)} steps, {'success' if r.success else 'not reached'}"
-        for g, r in gallery.items()
-    ],
-)
-for ax, r in zip(fig.axes, gallery.values()):
-    path = to_pixels(r.positions, r.frames.shape[1])
-    ax.plot(path[:, 0], path[:, 1], color="white", linewidth=1.6, alpha=0.9)
-    ax.plot(path[-1, 0], path[-1, 1], "o", color="white", markersize=4)
-save_figure(fig, figures_dir / "08_gallery.png")
-plt.show()
-for r in gallery.values():  # one viewer per game, its mission in the caption
+galleries = {}
+for a in ACTION_TYPES:
+    policy = load_mission_policy(run_root / "runs" / study / f"film_{a}" / f"seed{seed}" / "bc.pt")
+    gallery = galleries[a] = {}
+    for g in ALL_GAMES:
+        env = gym.make(GAMES[g], obs_type="image", action_type=a, render_mode="rgb_array")
+        actor = MissionEnvPolicy(policy, seed=seed)
+        gallery[g] = record_rollout(
+            env, lambda e, actor=actor: actor.act(e, np.arange(1))[0], seed=2_000_000 + g, max_steps=60
+        )
+        env.close()
+    fig = plot_game_gallery(
+        [r.frames[0] for r in gallery.values()],
+        [
+            f"{g}: {r.mission}\n{len(r.actions)} steps, {'success' if r.success else 'not reached'}"
+            for g, r in gallery.items()
+        ],
+    )
+    for ax, r in zip(fig.axes, gallery.values()):
+        path = to_pixels(r.positions, r.frames.shape[1])
+        ax.plot(path[:, 0], path[:, 1], color="white", linewidth=1.6, alpha=0.9)
+        ax.plot(path[-1, 0], path[-1, 1], "o", color="white", markersize=4)
+    fig.suptitle(f"seed {seed}'s BC agent, {a} moves")
+    save_figure(fig, figures_dir / ("08_gallery.png" if a == "discrete" else f"08_gallery_{a}.png"))
+    plt.show()
+for r in galleries["discrete"].values():  # one viewer per game, its mission in the caption
     display(rollout_viewer(r))
 
 # %% [markdown]
 # ## Continuous moves
 #
-# The same network with a Gaussian head, the same data and recipe, 5 seeds (2026-12-21; the
-# numbers are in the tables above and `per_game_by_action_type["continuous"]`). BC alone
-# reaches 95% success on 10 of the 11 games; Game 2 is at 75.8% [67.0, 84.7] (seeds
-# 64.4-90.2%). Steps are within 1.2x of the expert's on 5 games (1, 5, 7, 10, 11: 1.04-1.17x),
-# and far beyond on the games with a detour or an order: Game 2 8.86x, Game 3 5.00x, Game 4
-# 4.25x, Game 8 2.29x, Game 9 2.12x, Game 6 1.26x. The held-out order of Game 2 is at 71.1%.
-# Here, unlike with discrete moves, one DAgger round (about 15,800 expert labels) does a lot:
-# Games 3, 8, 9 and 6 go to 1.74x, 1.12x, 1.32x and 1.08x, Game 2 to 91.4% at 6.15x, Game 4
-# to 97.6% at 3.60x, Game 2's held-out order to 90.2%.
+# The same network with a Gaussian head and the same recipe, 5 seeds (2026-12-21; the numbers
+# are in the tables above and `per_game_by_action_type["continuous"]`), on DART
+# demonstrations (Laskey et al. 2017; `AllGamesBudget.dart`): the expert is rolled out with
+# noise of std 0.3 on each component, not its own 0.1, and every state it visits is labelled
+# with its noise-free move. BC alone then reaches 97.8% success or more on every game's seed
+# mean (Game 4 97.8% [95.2, 99.6], its seed 3 at 93.0%; Game 2 99.0%, Game 3 99.5%, the rest
+# 100%), with steps within 1.2x of the expert's on 7 games (1, 5, 6, 7, 8, 10, 11:
+# 1.03-1.06x). Games 2, 4, 9 and 3 stay slow: 3.09x [2.63, 3.82], 2.67x [1.54, 3.91], 2.19x
+# [1.21, 3.96] and 2.12x [1.31, 3.49], wide intervals, seed 2 the slowest on all four (4.49x,
+# 3.99x, 5.68x, 4.83x). Game 2's held-out order is at 97.2% [96.6, 97.8]. So the success and
+# held-out targets are met with continuous moves too, and the steps target is not. One DAgger
+# round (about 15,800 expert labels) now adds less: Game 3 to 1.71x, Game 4 to 2.25x, Game 9
+# to 1.89x, Game 2 to 3.01x.
 #
-# The reading is not what fails. On 200 fresh Game 2 layouts the continuous agents step
-# first on the goal the mission names first about as often as the discrete ones (`python
-# tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt
-# --expert --action-type continuous`; the README's notebook 08 section has the shares). Their failed
-# episodes (seed 0's BC agent, its first 4 failures on fresh layouts, drawn by a scratch
-# script; the same on Games 3 and 4) loop round the grid near its edges and pass the goals by: states no demonstration visits, where
-# BC has nothing to copy. That is the covariate shift DAgger's labels repair, which is why
-# the DAgger row gains most here. With discrete moves the agent sits on one of 100 cells, so
-# its frames stay closer to the demonstrated ones (our reading, not measured). Probes after
-# this run (BC only, seeds 0 and 1, not yet in this notebook; the README's notebook 08
-# section) tested the coverage without expert labels: demonstrations rolled out with the
-# expert's noise at std 0.3 instead of 0.1 and labelled with its noise-free move (DART) put
-# every game at 97.5% success or more and Games 1, 5-8, 10 and 11 at 1.01-1.04x. An earlier
-# full sweep (2026-12-16, the four flips only, 10 epochs) had not learned at all: Game 1 at
-# 22% success.
+# Why DART. The run before this one trained on the noisy expert's own moves at std 0.1, as
+# the discrete agent does. Its BC reached 95% on 10 games only (Game 2 75.8%), with Game 2 at
+# 8.86x, Game 3 5.00x, Game 4 4.25x, Game 8 2.29x, Game 9 2.12x, Game 6 1.26x and Game 2's
+# held-out order at 71.1%, while one DAgger round took Game 3 to 1.74x and Game 8 to 1.12x.
+# The reading was not what failed: those agents stepped first on the goal Game 2's mission
+# names first about as often as the discrete ones (`python tools/first_goal.py
+# runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt --expert
+# --action-type continuous`; the README's notebook 08 section has the shares). Their failed
+# episodes looped round the grid near its edges and passed the goals by: states no
+# demonstration visits, the covariate shift DAgger's labels repair. DART widens the states
+# demonstrated without querying the expert during training; copying the noisier moves
+# themselves also widens them but copies their wobble (a probe: every easy game at
+# 1.15-1.24x), which the noise-free labels drop. With discrete moves the agent sits on one of
+# 100 cells, so its frames stay closer to the demonstrated ones (our reading, not measured);
+# whether DART helps there too is not yet run in this notebook.
 
 # %% [markdown]
 # ## Targets and the results file

@@ -8,7 +8,7 @@ import pytest
 from notebook_runner import assert_ci_row, assert_valid_png, committed_outputs, quick_run
 
 NAME = "08_all_games_from_pixels_and_text"
-FIGURES = ("08_per_game.png", "08_heldout.png", "08_ablations.png", "08_gallery.png")
+FIGURES = ("08_per_game.png", "08_heldout.png", "08_ablations.png", "08_gallery.png", "08_gallery_continuous.png")
 GAMES = {str(g) for g in range(1, 12)}
 
 

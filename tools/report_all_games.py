@@ -38,13 +38,19 @@ def section_08(rep: Report, res: dict) -> None:
         if budget.get("rename_goals")
         else ""
     )
+    dart = (
+        f"; with {' and '.join(f'{a} moves' for a in budget['dart'])} the demonstrations are DART's (the expert "
+        f"rolled out at noise std {budget['dart_noise_std']:g}, each visited state labelled with its noise-free move)"
+        if budget.get("dart")
+        else ""
+    )
     decay = budget["bc"].get("ema_decay", 0.0)
     average = f", ending at the moving average of the weights (decay {decay:g})" if decay else ""
     rep.add(
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
         f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
-        f"(the mission text transformed with them){rename}, BC for {budget['bc']['epochs']} epochs at "
+        f"(the mission text transformed with them){rename}{dart}, BC for {budget['bc']['epochs']} epochs at "
         f"{budget['bc']['batch_episodes']} episodes a step{paces}{average}, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )
@@ -88,3 +94,5 @@ def section_08(rep: Report, res: dict) -> None:
         cells = [f"{v[g]['success']['mean']:.1%}, {v[g]['ratio']['mean']:.2f}x" for v in res["ablations"].values()]
         rep.add(f"| {g} | " + " | ".join(cells) + " |")
     rep.figure("08_gallery.png", "One rollout per game of seed 0's discrete agent")
+    if "continuous" in tables:
+        rep.figure("08_gallery_continuous.png", "One rollout per game of seed 0's continuous agent")
