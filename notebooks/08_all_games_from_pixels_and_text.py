@@ -375,23 +375,28 @@ for r in galleries["discrete"].values():  # one viewer per game, its mission in 
 # 3.99x, 5.68x, 4.83x). Game 2's held-out order is at 97.2% [96.6, 97.8]. So the success and
 # held-out targets are met with continuous moves too, and the steps target is not. One DAgger
 # round (about 15,800 expert labels) now adds less: Game 3 to 1.71x, Game 4 to 2.25x, Game 9
-# to 1.89x, Game 2 to 3.01x.
+# to 1.89x, Game 2 to 3.01x. On 200 fresh Game 2 layouts these agents step first on the goal
+# the mission names first in 79.0, 81.5, 46.5, 79.5, 65.0% of episodes (seeds 0-4; the noisy
+# expert 91.0%; `python tools/first_goal.py
+# runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt --expert
+# --action-type continuous`): seed 2, the slowest there, most often heads for the wrong goal.
 #
 # Why DART. The run before this one trained on the noisy expert's own moves at std 0.1, as
 # the discrete agent does. Its BC reached 95% on 10 games only (Game 2 75.8%), with Game 2 at
 # 8.86x, Game 3 5.00x, Game 4 4.25x, Game 8 2.29x, Game 9 2.12x, Game 6 1.26x and Game 2's
 # held-out order at 71.1%, while one DAgger round took Game 3 to 1.74x and Game 8 to 1.12x.
 # The reading was not what failed: those agents stepped first on the goal Game 2's mission
-# names first about as often as the discrete ones (`python tools/first_goal.py
-# runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt --expert
-# --action-type continuous`; the README's notebook 08 section has the shares). Their failed
+# names first about as often as the discrete ones (the same command on their weights, since
+# replaced; the README's notebook 08 section has the shares). Their failed
 # episodes looped round the grid near its edges and passed the goals by: states no
 # demonstration visits, the covariate shift DAgger's labels repair. DART widens the states
 # demonstrated without querying the expert during training; copying the noisier moves
 # themselves also widens them but copies their wobble (a probe: every easy game at
 # 1.15-1.24x), which the noise-free labels drop. With discrete moves the agent sits on one of
 # 100 cells, so its frames stay closer to the demonstrated ones (our reading, not measured);
-# whether DART helps there too is not yet run in this notebook.
+# a probe of DART with discrete moves (seeds 0-2, BC only; the README's notebook 08 section)
+# took Games 3 and 4 closer to the expert on some seeds and Game 2 further on two of three,
+# so the discrete agent keeps the noisy expert's own moves.
 
 # %% [markdown]
 # ## Targets and the results file
