@@ -86,6 +86,21 @@ def test_dart_demonstrations_share_the_states_and_relabel_the_moves(tmp_path):
     assert np.mean(np.abs(norms - 1) < 1e-5) > 0.8 > np.mean(np.abs(plain_norms - 1) < 1e-5)
 
 
+def test_swapped_demonstrations_double_games_3_and_9_with_the_cue_exchanged(tmp_path):
+    policy = MissionPolicy(discrete=True)
+    kw = dict(action_type="discrete", seed=0, policy=policy, data_dir=str(tmp_path))
+    for game in (3, 9):
+        plain, swapped = demonstrations(game, 4, **kw), demonstrations(game, 4, swap=True, **kw)
+        assert len(swapped) == 8 and swapped.groups is None
+        assert np.array_equal(swapped.actions, torch.cat([plain.actions, plain.actions]))
+        assert not torch.equal(swapped.cells[: len(plain.cells)], swapped.cells[len(plain.cells) :])
+        words = [m.split()[3] for m in swapped.missions]
+        assert swapped.missions[:4] == plain.missions and (game == 3) == (swapped.missions[4:] == plain.missions)
+        assert game == 3 or all({a, b} == {"Water", "Grass"} for a, b in zip(words[:4], words[4:]))
+    plain, swapped = demonstrations(7, 2, **kw), demonstrations(7, 2, swap=True, **kw)  # no cue: unchanged
+    assert swapped.missions == plain.missions and torch.equal(swapped.cells, plain.cells)
+
+
 def test_quick_continuous_run_has_the_documented_shape_and_loadable_weights(tmp_path):
     out = run_all_games("film", 0, action_type="continuous", budget="quick", games=(1, 8), data_dir=str(tmp_path),
                         save_dir=str(tmp_path / "w"))  # fmt: skip

@@ -1,5 +1,5 @@
-"""Game 2's goal renaming (``visgail.learn.augment.rename_goals``) and notebook 08's weight
-averaging (``MissionBCConfig.ema_decay``)."""
+"""Game 2's goal renaming (``visgail.learn.augment.rename_goals``), Games 3 and 9's cue
+swap (``swap_cues``) and notebook 08's weight averaging (``MissionBCConfig.ema_decay``)."""
 
 from dataclasses import replace
 
@@ -7,10 +7,11 @@ import numpy as np
 import pytest
 import torch
 
+from visgail.env.constants import Obj
 from visgail.env.datasets import DatasetMeta, ExpertDataset
 from visgail.env.games import get_game
 from visgail.env.world import World
-from visgail.learn.augment import rename_goals, rename_mission
+from visgail.learn.augment import CUE_SWAPS, rename_goals, rename_mission, swap_cue_mission, swap_cues
 from visgail.learn.mission_bc import MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 from visgail.studies.all_games import HELDOUT, AllGamesBudget, demonstrations
@@ -42,6 +43,42 @@ def test_renamed_frames_are_the_renamed_layouts_frames_pixel_for_pixel():
     np.testing.assert_array_equal(out.observations, want.images())
     assert not np.array_equal(out.observations[0], w.images()[0])
     assert out.missions[3] == w.missions[3] and out.missions[0] == rename_mission(w.missions[0], renames[0])
+
+
+@pytest.mark.parametrize("game", [3, 9])
+def test_swapped_cue_frames_are_the_swapped_layouts_and_keep_the_target(game):
+    n = 6
+    w = World(get_game(game), n, continuous=False)
+    w.rngs = [np.random.default_rng(i) for i in range(n)]
+    w.reset_worlds(np.arange(n))
+    out = swap_cues(_frames_dataset(w.images(), list(w.missions), game=game))
+    want = World(get_game(game), n, continuous=False)
+    want.static, want.agent = w.static.copy(), w.agent.copy()
+    ch = get_game(game).objects.index
+    for a, b in CUE_SWAPS[game]:
+        want.static[..., [ch(a), ch(b)]] = w.static[..., [ch(b), ch(a)]]
+    np.testing.assert_array_equal(out.observations, want.images())
+    assert all(not np.array_equal(o, f) for o, f in zip(out.observations, w.images()))
+    for i, mission in enumerate(out.missions):  # the game's rule, read off the swapped layout, gives the same cells
+        s = want.static[i]
+        if game == 3:
+            assert mission == w.missions[i]
+            target = s[..., ch(Obj.GOAL0)] if s[..., ch(Obj.INDICATOR_RED)].any() else s[..., ch(Obj.GOAL1)]
+        else:
+            assert mission != w.missions[i] and mission.split()[3] in ("Water", "Grass")
+            target = s[..., ch(Obj.WATER if "Water" in mission else Obj.GRASS)]
+        np.testing.assert_array_equal(target.astype(bool), w.region[i])
+
+
+def test_swap_cues_names_bad_input():
+    assert swap_cue_mission(9, "Go to a Water tile") == "Go to a Grass tile"
+    ds = _frames_dataset(np.zeros((2, 53, 53, 3), np.uint8), ["Go to Goal0"] * 2, game=1)
+    with pytest.raises(ValueError, match=r"swap_cues takes only games \[3, 9\]"):
+        swap_cues(ds)
+    with pytest.raises(ValueError, match="obs_type"):
+        swap_cues(replace(ds, meta=replace(ds.meta, game=9, obs_type="manyhot")))
+    with pytest.raises(ValueError, match="swap_cues must be a tuple of action types"):
+        AllGamesBudget(swap_cues="continuous")
 
 
 def test_renamed_missions_name_the_renamed_goals():

@@ -8,7 +8,10 @@ mission text with them (``mirror_mission``: "left" <-> "right", "north" <-> "sou
 8's cell, ...; ``transpose_mission``: "left" <-> "up", "west" <-> "north", "x,y" ->
 "y,x", ...). ``rename_goals`` permutes the goals' identities instead (Goal0, Goal1 and
 Goal2 recoloured in the frames and renamed in the mission together): Game 2's ordered
-sequence is the same game under any renaming. No new expert labels are drawn.
+sequence is the same game under any renaming. ``swap_cues`` exchanges the two values of
+a game's cue (Game 3's indicator with its two goals, Game 9's tile types with the
+mission's word), so that each layout is also seen with the other value of the cue and
+the same moves. No new expert labels are drawn.
 """
 
 from __future__ import annotations
@@ -37,6 +40,19 @@ expert's path through it) is as likely as the original. Not Games 1 and 3: their
 name fixed goals ("Go to Goal0"), and a renamed copy would carry a mission the game never
 gives."""
 _GOAL_NAME = re.compile(r"Goal([0-2])")
+
+CUE_SWAPS: dict[int, tuple[tuple[Obj, Obj], ...]] = {
+    3: ((Obj.INDICATOR_RED, Obj.INDICATOR_GREEN), (Obj.GOAL0, Obj.GOAL1)),
+    9: ((Obj.WATER, Obj.GRASS),),
+}
+"""Games whose layouts and rules are the same with each pair of objects exchanged (their
+cells, so their colours in a frame), the mission's words for them exchanged too: a
+layout and its swapped copy are equally likely and have the same target cells, so the
+expert's moves are the same. Game 3: the red indicator with Goal0 on the target becomes
+the green one with Goal1 on it ("If the indicator is red, go to Goal0, otherwise Goal1"
+names both, and stays). Game 9: Water and Grass, and "a Water tile" and "a Grass tile".
+Not Game 4: its indicator's colour changes the route, hence the moves."""
+_CUE_WORDS: dict[int, dict[str, str]] = {3: {}, 9: {"Water": "Grass", "Grass": "Water"}}
 
 _DISCRETE_MAPS = {
     "transpose": np.array([1, 0, 3, 2]),
@@ -104,17 +120,45 @@ def rename_goals(dataset: ExpertDataset, renames: Sequence[Sequence[int]]) -> Ex
     renames = [tuple(int(k) for k in r) for r in renames]
     if len(renames) != n or any(sorted(r) != [0, 1, 2] for r in renames):
         raise ValueError(f"renames must be {n} permutations of (0, 1, 2), one per trajectory, got {renames!r}")
-    colours = np.array([COLOURS[g] for g in GOALS], dtype=np.uint8)
     obs = dataset.observations.copy()
     for i, rename in enumerate(renames):
-        if rename == (0, 1, 2):
-            continue
-        rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
-        frames = dataset.observations[rows]
-        out = obs[rows]
-        for k in range(3):
-            out[np.all(frames == colours[k], axis=-1)] = colours[rename[k]]
+        if rename != (0, 1, 2):
+            rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
+            _recolour(dataset.observations[rows], obs[rows], {GOALS[k]: GOALS[rename[k]] for k in range(3)})
     missions = tuple(rename_mission(m, r) for m, r in zip(dataset.missions, renames))
+    return replace(dataset, observations=obs, missions=missions)
+
+
+def _recolour(frames: np.ndarray, out: np.ndarray, objects: dict[Obj, Obj]) -> None:
+    """Every pixel of ``frames`` (``(..., 3)`` uint8) in object ``a``'s colour takes object
+    ``objects[a]``'s, written to ``out`` (same shape; read from ``frames``, so a swap is
+    one mapping)."""
+    for a, b in objects.items():
+        out[np.all(frames == COLOURS[a], axis=-1)] = COLOURS[b]
+
+
+def swap_cue_mission(game: int, mission: str) -> str:
+    """``mission`` with the words of ``CUE_SWAPS[game]``'s objects exchanged."""
+    words = _CUE_WORDS[game]
+    return re.sub("|".join(words), lambda m: words[m.group(0)], mission) if words else mission
+
+
+def swap_cues(dataset: ExpertDataset) -> ExpertDataset:
+    """Every trajectory of an image dataset of a game in ``CUE_SWAPS`` with each of its pairs
+    of objects exchanged: the colours in every frame and the words in the mission
+    (``swap_cue_mission``). Actions and positions are unchanged.
+
+    Exact for our renderer, as ``rename_goals`` is: the two objects of a pair have one shape
+    and their own colours, so a recoloured frame is the swapped layout's frame pixel for
+    pixel (checked in ``tests/test_rename_goals.py``)."""
+    game = dataset.meta.game
+    if game not in CUE_SWAPS:
+        raise ValueError(f"game {game} has no cue to swap: swap_cues takes only games {list(CUE_SWAPS)}")
+    if dataset.meta.obs_type != "image":
+        raise ValueError(f"swap_cues recolours frames: obs_type must be 'image', got {dataset.meta.obs_type!r}")
+    obs = dataset.observations.copy()
+    _recolour(dataset.observations, obs, {m: n for a, b in CUE_SWAPS[game] for m, n in ((a, b), (b, a))})
+    missions = tuple(swap_cue_mission(game, m) for m in dataset.missions)
     return replace(dataset, observations=obs, missions=missions)
 
 

@@ -29,7 +29,7 @@ from tqdm.auto import tqdm
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS, Obj
 from visgail.env.datasets import expert_dataset
 from visgail.env.games import GAME_CLASSES, Layout, get_game
-from visgail.learn.augment import RENAMEABLE_GAMES, mirror_augment, rename_goals, symmetry_count
+from visgail.learn.augment import CUE_SWAPS, RENAMEABLE_GAMES, mirror_augment, rename_goals, swap_cues, symmetry_count
 from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, train_bc
@@ -105,6 +105,7 @@ def demonstrations(
     rename: bool = False,
     every_renaming: bool = False,
     dart_noise_std: float | None = None,
+    swap: bool = False,
     data_dir: str | None = None,
 ) -> Episodes:
     """``n`` noisy-expert demonstrations of ``game`` whose missions are not held out: the
@@ -120,7 +121,10 @@ def demonstrations(
     so the epoch's size stays and each layout is seen with several orders; with
     ``every_renaming`` too, ungrouped: an epoch shows every renaming of each (5x the game's
     episodes). With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
-    noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``)."""
+    noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``).
+    With ``swap`` (games in ``visgail.learn.augment.CUE_SWAPS``, else ignored), each episode
+    also with its cue swapped (``swap_cues``: Game 3's indicator and goals, Game 9's tile
+    types), ungrouped: twice the game's episodes."""
     if every_renaming and not rename:
         raise ValueError("every_renaming=True needs rename=True: there are no renamings to show")
     copies = symmetry_count(mirror=mirror, transpose=transpose)
@@ -138,6 +142,8 @@ def demonstrations(
     rename = rename and game in RENAMEABLE_GAMES
     if mirror:
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
+    if swap and game in CUE_SWAPS:
+        return Episodes.concat([Episodes.from_dataset(d, keep, policy) for d in (ds, swap_cues(ds))])
     if not rename:
         return Episodes.from_dataset(ds, keep, policy)
     held, allowed = HELDOUT.get(game, frozenset()), {}
@@ -187,6 +193,11 @@ class AllGamesBudget:
     moves (noise ``visgail.env.expert.DEFAULT_NOISE_STD``)."""
     dart_noise_std: float = 0.3
     """The DART rollouts' noise std per action component (the expert's own: 0.1)."""
+    swap_cues: tuple[str, ...] = ()
+    """Action types whose Games 3 and 9 are also shown with their cue swapped
+    (``demonstrations(swap=True)``): every demonstration again with the other indicator
+    colour and the goals exchanged (Game 3), or the tile types and the mission's word
+    exchanged (Game 9), with the same moves, so that the cue is the only difference."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
@@ -195,6 +206,9 @@ class AllGamesBudget:
             raise ValueError("every_renaming=True needs rename_goals=True: there are no renamings to show")
         if isinstance(self.dart, str) or not set(self.dart) <= set(ACTION_TYPES):
             raise ValueError(f"dart must be a tuple of action types from {list(ACTION_TYPES)}, got {self.dart!r}")
+        if isinstance(self.swap_cues, str) or not set(self.swap_cues) <= set(ACTION_TYPES):
+            allowed = list(ACTION_TYPES)
+            raise ValueError(f"swap_cues must be a tuple of action types from {allowed}, got {self.swap_cues!r}")
         if not (np.isfinite(self.dart_noise_std) and self.dart_noise_std > 0):
             raise ValueError(f"dart_noise_std must be a finite number > 0, got {self.dart_noise_std!r}")
 
@@ -318,7 +332,7 @@ def run_all_games(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
                         dart_noise_std=b.dart_noise_std if action_type in b.dart else None,
-                        data_dir=data_dir) for g in games]
+                        swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
     kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
