@@ -229,11 +229,17 @@ BUDGETS: dict[str, AllGamesBudget] = {
     # (the README's notebook 08 section). Continuous moves: DART demonstrations (noise 0.3,
     # noise-free labels): in a BC-only probe (seeds 0 and 1, 200 fresh layouts, 2026-12-21)
     # every game at >= 97.5% success, Game 2 at 2.40x and 2.52x (from 10.50x and 10.37x at
-    # 65% success), Game 3 at 1.20x and 1.04x (the README's notebook 08 section)
+    # 65% success), Game 3 at 1.20x and 1.04x (the README's notebook 08 section). Then
+    # Games 3 and 9 with their cue swapped too (swap_cues): in a BC-only probe (seeds 2 and 4,
+    # 200 fresh layouts, 2026-12-21) Game 3 at 1.29x and 1.30x (from 4.83x and 1.76x on 500),
+    # Game 9 at 1.16x and 1.12x (from 5.68x and 1.23x): seed 2 had not learnt to read the
+    # colour cues (its teacher-forced NLL on its own Game 9 demonstrations -0.24 nats a step,
+    # seed 1's -1.44)
     "full": AllGamesBudget(
         rename_goals=True,
         every_renaming=True,
         dart=("continuous",),
+        swap_cues=("continuous",),
         bc=MissionBCConfig(epochs=20, batch_episodes=16, dagger_epochs=2, repeat_states=0.25, ema_decay=0.999),
     ),
     "quick": AllGamesBudget(
@@ -243,6 +249,7 @@ BUDGETS: dict[str, AllGamesBudget] = {
         rename_goals=True,
         every_renaming=True,
         dart=("continuous",),
+        swap_cues=("continuous",),
         bc=MissionBCConfig(epochs=1, dagger_rounds=1, dagger_envs=2, dagger_steps=6, dagger_epochs=1, ema_decay=0.9),
     ),
 }
