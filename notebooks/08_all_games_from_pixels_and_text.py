@@ -40,7 +40,8 @@
 #
 # Data: 100 noisy-expert demonstrations per game (1,100), none with a held-out mission (with
 # continuous moves DART's: the expert rolled out at noise std 0.3, not 0.1, each state it
-# visits labelled with its noise-free move; `AllGamesBudget.dart`, see "Continuous moves"), each
+# visits labelled with its noise-free move; `AllGamesBudget.dart`, and Games 3 and 9 also with
+# their cue swapped; `AllGamesBudget.swap_cues`, see "Continuous moves"), each
 # with its seven images under the square's other symmetries (the flips and the transposes),
 # the mission text transformed with it ("left" <-> "right" and "left" <-> "up", "north" <->
 # "south" and "west" <-> "north", Game 6's offsets, Game 7's corner, Game 8's cell;
@@ -191,8 +192,9 @@ print(f"budget {budget!r} (studies: {study!r}): {B.n_demos} demos a game, {B.bc.
 # more than its verdict (image only, Game 2: 89.6% in run c's seeds 0-1, 99.1% in run d's).
 # On an AMD EPYC with AVX2 (2026-12-21) the 9 ablation runs of seeds 2-4 took 919-1,100
 # CPU-s each (an execution that read the other 11 runs from the cache: 5380 s wall), and the
-# 5 continuous runs on DART demonstrations 762-1,139 CPU-s each (one that read the 20
-# discrete runs: 2783 s wall). 25 runs from an empty cache are about 28,700 CPU-s (their
+# 5 continuous runs on DART demonstrations with Games 3 and 9 cue-swapped 823-859 CPU-s each
+# (one that read the 20 discrete runs: 2538 s wall). 25 runs from an empty cache are about
+# 28,200 CPU-s (their
 # `cpu_s`), about 4 hours on two workers.
 
 # %%
@@ -367,21 +369,33 @@ for r in galleries["discrete"].values():  # one viewer per game, its mission in 
 # are in the tables above and `per_game_by_action_type["continuous"]`), on DART
 # demonstrations (Laskey et al. 2017; `AllGamesBudget.dart`): the expert is rolled out with
 # noise of std 0.3 on each component, not its own 0.1, and every state it visits is labelled
-# with its noise-free move. BC alone then reaches 97.8% success or more on every game's seed
-# mean (Game 4 97.8% [95.2, 99.6], its seed 3 at 93.0%; Game 2 99.0%, Game 3 99.5%, the rest
-# 100%), with steps within 1.2x of the expert's on 7 games (1, 5, 6, 7, 8, 10, 11:
-# 1.03-1.06x). Games 2, 4, 9 and 3 stay slow: 3.09x [2.63, 3.82], 2.67x [1.54, 3.91], 2.19x
-# [1.21, 3.96] and 2.12x [1.31, 3.49], wide intervals, seed 2 the slowest on all four (4.49x,
-# 3.99x, 5.68x, 4.83x). Game 2's held-out order is at 97.2% [96.6, 97.8]. So the success and
-# held-out targets are met with continuous moves too, and the steps target is not. One DAgger
-# round (about 15,800 expert labels) now adds less: Game 3 to 1.71x, Game 4 to 2.25x, Game 9
-# to 1.89x, Game 2 to 3.01x. On 200 fresh Game 2 layouts these agents step first on the goal
-# the mission names first in 79.0, 81.5, 46.5, 79.5, 65.0% of episodes (seeds 0-4; the noisy
-# expert 91.0%; `python tools/first_goal.py
-# runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt --expert
-# --action-type continuous`): seed 2, the slowest there, most often heads for the wrong goal.
+# with its noise-free move. Games 3 and 9 are also shown with their cue swapped
+# (`AllGamesBudget.swap_cues`): each Game 3 demonstration again with the indicator's other
+# colour and Goal0 and Goal1 exchanged (the target keeps its cell, so the moves stay), each
+# Game 9 one with Water and Grass exchanged in the frames and the mission. BC alone then
+# reaches 98.4% success or more on every game's seed mean (Game 2 98.4% [97.8, 99.0], its seed
+# 4 at 97.2%; Game 4 99.6%, Game 3 99.7%, the rest 100%), with steps within 1.2x of the
+# expert's on 9 games (1, 5, 6, 7, 8, 10, 11: 1.02-1.06x; Game 9 1.16x [1.11, 1.21]; Game 3
+# 1.20x [1.12, 1.28], within only just). Games 2 and 4 stay slow: 2.88x [2.62, 3.14] and 1.87x
+# [1.63, 2.19]. Game 2's held-out order is at 96.4% [93.9, 98.0]. So the success and held-out
+# targets are met with continuous moves too, and the steps target is not, on Games 2 and 4 as
+# with discrete moves. One DAgger round (about 15,700 expert labels) adds nothing (Game 2
+# 2.77x, Game 4 2.09x). On 200 fresh Game 2 layouts these agents step first on the goal the
+# mission names first in 78.0-84.5% of episodes (the noisy expert 91.0%; `python
+# tools/first_goal.py runs/08_all_games_from_pixels_and_text/runs/full/film_continuous/seed*/bc.pt
+# --expert --action-type continuous`).
 #
-# Why DART. The run before this one trained on the noisy expert's own moves at std 0.1, as
+# Why the cue swap. Without it (the DART run before, the same code otherwise) Games 3 and 9
+# were at 2.12x and 2.19x with wide intervals, set by one seed: seed 2 at 4.83x and 5.68x.
+# That seed had not learnt to read the colour cues even on its own demonstrations (on Game 9,
+# teacher-forced, -0.24 nats a step against seed 1's -1.44; 4.95 on fresh demonstrations), its
+# Game 9 episodes circling the grid past the named tiles. A swapped pair shows the same layout
+# with only the cue changed and the same moves, as Game 2's renamings show it with only the
+# goals' names changed. With the swap Game 3 went to 1.20x and Game 9 to 1.16x, and Game 4,
+# which no swap touches, from 2.67x to 1.87x (seeds 2 and 3 mended, three seeds slower); the
+# README's notebook 08 section has the seeds.
+#
+# Why DART. The run before the DART one trained on the noisy expert's own moves at std 0.1, as
 # the discrete agent does. Its BC reached 95% on 10 games only (Game 2 75.8%), with Game 2 at
 # 8.86x, Game 3 5.00x, Game 4 4.25x, Game 8 2.29x, Game 9 2.12x, Game 6 1.26x and Game 2's
 # held-out order at 71.1%, while one DAgger round took Game 3 to 1.74x and Game 8 to 1.12x.

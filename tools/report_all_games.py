@@ -44,13 +44,19 @@ def section_08(rep: Report, res: dict) -> None:
         if budget.get("dart")
         else ""
     )
+    swap = (
+        f"; with {' and '.join(f'{a} moves' for a in budget['swap_cues'])} Games 3 and 9 are also shown with their "
+        "cue swapped (the indicator's colour with the two goals, or the tile types with the mission's word)"
+        if budget.get("swap_cues")
+        else ""
+    )
     decay = budget["bc"].get("ema_decay", 0.0)
     average = f", ending at the moving average of the weights (decay {decay:g})" if decay else ""
     rep.add(
         "",
         f"Not a claim of the paper (it trains one image network per game). One recurrent policy reads the frame, "
         f"the mission string and its own memory; {budget['n_demos']} demonstrations per game with their {images} "
-        f"(the mission text transformed with them){rename}{dart}, BC for {budget['bc']['epochs']} epochs at "
+        f"(the mission text transformed with them){rename}{dart}{swap}, BC for {budget['bc']['epochs']} epochs at "
         f"{budget['bc']['batch_episodes']} episodes a step{paces}{average}, "
         f"{len(seeds)} seeds, {res['n_eval']} fresh layouts per game and seed, sampled actions.",
     )

@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         type=int,
         default=None,
         help="per-cell timeout in seconds, a guard against a hung kernel (default: 86400 at the cpu budget, "
-        "where notebook 08's one sweep cell holds about 28,700 CPU-s of runs from an empty cache, about 4 hours "
+        "where notebook 08's one sweep cell holds about 28,200 CPU-s of runs from an empty cache, about 4 hours "
         "on 2 cores and longer beside another notebook; 172800 at the paper budget, whose training cells run "
         "for hours)",
     )
