@@ -17,6 +17,11 @@ def _verdict(games: list[str]) -> str:
     return "met" if not games else f"not met (game{'s' if len(games) > 1 else ''} {', '.join(games)})"
 
 
+def _moves(action_types) -> str:
+    """``("continuous",)`` -> "continuous moves"; two types joined by "and"."""
+    return " and ".join(f"{a} moves" for a in action_types)
+
+
 @guarded("Beyond · All 11 games from pixels and the mission text (issue 10)", "08_all_games_from_pixels_and_text")
 def section_08(rep: Report, res: dict) -> None:
     seeds = res["seeds"]
@@ -39,13 +44,13 @@ def section_08(rep: Report, res: dict) -> None:
         else ""
     )
     dart = (
-        f"; with {' and '.join(f'{a} moves' for a in budget['dart'])} the demonstrations are DART's (the expert "
+        f"; with {_moves(budget['dart'])} the demonstrations are DART's (the expert "
         f"rolled out at noise std {budget['dart_noise_std']:g}, each visited state labelled with its noise-free move)"
         if budget.get("dart")
         else ""
     )
     swap = (
-        f"; with {' and '.join(f'{a} moves' for a in budget['swap_cues'])} Games 3 and 9 are also shown with their "
+        f"; with {_moves(budget['swap_cues'])} Games 3 and 9 are also shown with their "
         "cue swapped (the indicator's colour with the two goals, or the tile types with the mission's word)"
         if budget.get("swap_cues")
         else ""
