@@ -90,10 +90,12 @@ def test_memory_carries_the_past_and_only_with_a_gru(memory):
     assert torch.allclose(dist.probs[0], dist.probs[1]) == (memory == 0)
 
 
-@pytest.mark.parametrize("context", [False, True])
-def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(context):
+@pytest.mark.parametrize(
+    ("context", "film_memory"), [(False, "none"), (True, "none"), (True, "state"), (True, "words")]
+)
+def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(context, film_memory):
     torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8, frame_context=context), discrete=True)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, frame_context=context, film_memory=film_memory), discrete=True)
     images, missions = _frames(4)
     cells = policy.prepare(images)
     data = Episodes(cells=cells.repeat(3, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
@@ -216,6 +218,42 @@ def test_a_non_positive_nearest_gain_is_a_clear_error():
         MissionPolicyConfig(nearest_gain=0.0)
 
 
+@pytest.mark.parametrize("bad", [dict(memory=0), dict(conditioning="concat", frame_context=False)])
+@pytest.mark.parametrize("film_memory", ["state", "words"])
+def test_film_memory_needs_film_and_a_memory(bad, film_memory):
+    with pytest.raises(ValueError, match="film_memory.*film.*memory"):
+        MissionPolicyConfig(film_memory=film_memory, **bad)
+    with pytest.raises(ValueError, match=r"unknown film_memory 'yes'.*\['none', 'state', 'words'\]"):
+        MissionPolicyConfig(film_memory="yes")
+
+
+def test_with_film_memory_the_past_changes_what_the_score_maps_light():
+    torch.manual_seed(0)
+    images, missions = _frames(2)
+    for film_memory in ("none", "state", "words"):
+        policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
+        cells = policy.prepare(images[[0, 0]])
+        hidden = torch.stack([torch.zeros(8), torch.randn(8) * 3])  # two pasts, the same frame
+        with torch.no_grad():
+            raw = policy.score_maps(cells, policy.read([missions[0]] * 2), hidden)
+        assert torch.equal(raw[0], raw[1]) == (film_memory == "none")
+    with pytest.raises(ValueError, match="hidden state"):
+        policy.score_maps(cells, policy.read([missions[0]] * 2))
+
+
+def test_the_word_pointer_reads_the_word_the_state_points_at():
+    torch.manual_seed(0)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory="words"), discrete=True)
+    mission = policy.read(["Go to Goal2, then Goal0, then Goal1", "Go to Goal0"])
+    assert mission.mask.tolist()[1] == [True] * 4 + [False] * 8  # go to goal 0 | padding
+    with torch.no_grad():
+        policy.word_query.weight.zero_()
+        policy.word_query.bias.zero_()
+        even = policy.pointed_word(mission, torch.zeros(2, 8))  # no preference: the mean word
+    assert torch.allclose(even[0], mission.words[0].mean(0), atol=1e-6)
+    assert torch.allclose(even[1], mission.words[1, :4].mean(0), atol=1e-6)  # padding ignored
+
+
 def test_frame_context_needs_film():
     with pytest.raises(ValueError, match="frame_context.*film"):
         MissionPolicyConfig(frame_context=True, conditioning="concat")
@@ -235,9 +273,10 @@ def test_with_frame_context_one_cell_changes_every_cells_scores(context):
     assert torch.equal(others[0], others[1]) == (not context)
 
 
-def test_acting_step_by_step_equals_unrolling_the_episode():
+@pytest.mark.parametrize("film_memory", ["none", "state", "words"])
+def test_acting_step_by_step_equals_unrolling_the_episode(film_memory):
     torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
     assert policy.initial_state(2).shape == (2, 8)
     images, missions = _frames(3)
     cells = policy.prepare(images)
@@ -273,13 +312,14 @@ def test_repeated_states_show_each_episode_at_another_pace_and_train_the_same_ac
         for t in np.flatnonzero(~real[:last].numpy()):  # a copy shows the state its action is for
             assert slow.steps[j, t] == slow.steps[j, t + int(np.argmax(real[t:].numpy()))]
     # Stored once or shown frame by frame, the loss is the same, whole or cut into chunks.
-    torch.manual_seed(0)
-    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
-    with torch.no_grad():
-        ref = episode_loss(policy, framewise, tbptt=32)
-        for tbptt in (32, 3):
-            got = episode_loss(policy, slow, tbptt=tbptt)
-            assert got[1] == ref[1] == 12 and got[0] == pytest.approx(ref[0], rel=1e-5)
+    for film_memory in ("none", "state", "words"):
+        torch.manual_seed(0)
+        policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
+        with torch.no_grad():
+            ref = episode_loss(policy, framewise, tbptt=32)
+            for tbptt in (32, 3):
+                got = episode_loss(policy, slow, tbptt=tbptt)
+                assert got[1] == ref[1] == 12 and got[0] == pytest.approx(ref[0], rel=1e-5)
     with pytest.raises(ValueError, match=r"repeat_states must be in \[0, 1\)"):
         MissionBCConfig(repeat_states=1.0)
     with pytest.raises(ValueError, match="repeat=0.5 needs rng"):

@@ -17,7 +17,8 @@ Network (BabyAI's design, Chevalier-Boisvert et al. 2019, on the cell grid of
    the score maps light up ("the Water tiles", "cell 2,9", "the north half") and the
    frame can change it (Game 3: the goal the indicator's colour names);
    ``conditioning="concat"`` skips this (the mission joins at step 4 only) and ``"none"``
-   reads no mission at all (the paper's input);
+   reads no mission at all (the paper's input); with ``film_memory``, FiLM also reads the
+   memory (its state, or the mission word it points at), so step 2 runs step by step;
 3. ``keypoints`` score maps over the cells, summarised by
    ``visgail.learn.keypoints.map_features`` (keypoint, presence, nearest instances);
 4. [summaries, mission] -> FC(``mix_hidden``)-LeakyReLU -> GRU(``memory``), whose state
@@ -33,6 +34,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -44,6 +46,26 @@ from visgail.learn.mission import MissionEncoder
 from visgail.learn.nets import action_distribution, trunk
 
 CONDITIONINGS: tuple[str, ...] = ("film", "concat", "none")
+FILM_MEMORIES: tuple[str, ...] = ("none", "state", "words")
+"""``MissionPolicyConfig.film_memory``'s choices."""
+MAX_MISSION_TOKENS = 32
+"""Positions of the ``film_memory="words"`` pointer (the 11 games' missions have at most 20 tokens)."""
+
+
+class Mission(NamedTuple):
+    """A batch of read missions with ``film_memory="words"``: ``summary`` ``(B,
+    mission_hidden)`` (the mission GRU's last state), ``keys`` ``(B, L, embed)`` (each
+    token's word and position), ``words`` ``(B, L, embed)`` (each token's word embedding),
+    ``mask`` ``(B, L)`` bool (True on real tokens)."""
+
+    summary: torch.Tensor
+    keys: torch.Tensor
+    words: torch.Tensor
+    mask: torch.Tensor
+
+
+def _summary(mission: torch.Tensor | Mission | None) -> torch.Tensor | None:
+    return mission.summary if isinstance(mission, Mission) else mission
 
 
 @dataclass(frozen=True)
@@ -98,6 +120,24 @@ class MissionPolicyConfig:
     probe pair (seeds 0 and 2, all 11 games, BC only) then took 1.29x and 1.27x the
     expert's steps on Game 3, from 2.14x and 2.45x. Only with ``conditioning="film"``."""
 
+    film_memory: str = "none"
+    """What FiLM reads of the memory, so that the score maps can light what the mission
+    and the past together name (Game 2: the goal due next, once the agent has been to the
+    ones before; Game 4: the corner, then Goal0):
+
+    - ``"none"``: nothing; the maps follow the mission and the frame only, and the choice
+      of the goal due next is left to the layers after the maps;
+    - ``"state"``: the GRU's state after the previous step joins FiLM's context;
+    - ``"words"``: the state points at one word of the mission (scaled dot-product
+      attention over its tokens, queries FC(``embed``) of the state, keys FC(``embed``) of
+      each token's word plus position embeddings), and the pointed-at word's embedding joins FiLM's context: the
+      memory picks *which* word matters now ("Goal 2", then "Goal 0", ...), the word
+      itself says what to light, so an order never trained on is made of known steps.
+
+    With ``"state"`` or ``"words"`` the steps of an episode run one after another through
+    steps 2-4 (step 1 still runs once per state). Needs ``conditioning="film"`` and
+    ``memory > 0``."""
+
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
             raise ValueError(f"unknown conditioning {self.conditioning!r}: choose one of {list(CONDITIONINGS)}")
@@ -112,6 +152,11 @@ class MissionPolicyConfig:
             raise ValueError(f"frame_context needs conditioning='film', got {self.conditioning!r}")
         if self.memory < 0:
             raise ValueError(f"memory must be >= 0 (0: no memory), got {self.memory!r}")
+        if self.film_memory not in FILM_MEMORIES:
+            raise ValueError(f"unknown film_memory {self.film_memory!r}: choose one of {list(FILM_MEMORIES)}")
+        if self.film_memory != "none" and (self.conditioning != "film" or self.memory == 0):
+            got = f"conditioning={self.conditioning!r}, memory={self.memory!r}"
+            raise ValueError(f"film_memory={self.film_memory!r} needs conditioning='film' and memory > 0, got {got}")
 
 
 class MissionPolicy(nn.Module):
@@ -128,8 +173,13 @@ class MissionPolicy(nn.Module):
         self.cell_mid = nn.Linear(c.cell_hidden, c.cell_hidden)
         self.scores = nn.Linear(c.cell_hidden, c.keypoints)
         self.mission = MissionEncoder(embed=c.embed, hidden=c.mission_hidden) if c.conditioning != "none" else None
-        film_in = c.mission_hidden + (c.cell_hidden if c.frame_context else 0)
+        from_memory = {"none": 0, "state": c.memory, "words": c.embed}[c.film_memory]
+        film_in = c.mission_hidden + (c.cell_hidden if c.frame_context else 0) + from_memory
         self.film = nn.Linear(film_in, 2 * c.cell_hidden) if c.conditioning == "film" else None
+        if c.film_memory == "words":
+            self.positions = nn.Embedding(MAX_MISSION_TOKENS, c.embed)
+            self.word_key = nn.Linear(c.embed, c.embed)
+            self.word_query = nn.Linear(c.memory, c.embed)
         per_map = 3 + (2 * c.anchors if c.nearest_beta > 0 else 0)
         mix_in = c.keypoints * per_map + (c.mission_hidden if self.mission is not None else 0)
         self.mix = nn.Sequential(nn.Linear(mix_in, c.mix_hidden), nn.LeakyReLU())
@@ -150,34 +200,70 @@ class MissionPolicy(nn.Module):
         """``(batch, memory)`` zeros: the hidden state at an episode's start."""
         return torch.zeros(batch, self.config.memory)
 
-    def read(self, missions: Sequence[str]) -> torch.Tensor | None:
-        """``(B, mission_hidden)`` mission features, or None when the policy reads none."""
-        return None if self.mission is None else self.mission(list(missions))
+    def read(self, missions: Sequence[str]) -> torch.Tensor | Mission | None:
+        """``(B, mission_hidden)`` mission features (a ``Mission`` with
+        ``film_memory="words"``), or None when the policy reads none."""
+        if self.mission is None:
+            return None
+        summary = self.mission(list(missions))
+        if self.config.film_memory != "words":
+            return summary
+        ids, lengths = self.mission.vocab.encode(list(missions))
+        if ids.shape[1] > MAX_MISSION_TOKENS:
+            raise ValueError(
+                f"a mission has {ids.shape[1]} tokens; film_memory='words' reads at most {MAX_MISSION_TOKENS}"
+            )
+        words = self.mission.embed(ids)  # (B, L, embed)
+        keys = self.word_key(words + self.positions.weight[: ids.shape[1]])
+        return Mission(summary, keys, words, torch.arange(ids.shape[1]) < lengths[:, None])
+
+    def pointed_word(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
+        """``film_memory="words"``: the ``(B, embed)`` embedding of the mission word the
+        ``(B, memory)`` state points at (attention weights over the tokens, padding masked)."""
+        query = self.word_query(hidden).unsqueeze(-1) / mission.keys.shape[-1] ** 0.5  # scaled dot product
+        scores = (mission.keys @ query).squeeze(-1)  # (B, L)
+        weights = scores.masked_fill(~mission.mask, float("-inf")).softmax(-1)
+        return (weights.unsqueeze(-1) * mission.words).sum(1)
 
     def cell_inputs(self, cells: torch.Tensor) -> torch.Tensor:
         """``(N, 3, 10, 10)`` prepared frames -> ``(N, C, 5)``: each cell's colour and centre."""
         n = cells.shape[0]
         return torch.cat([cells.flatten(2).transpose(1, 2), self.grid.expand(n, -1, -1)], dim=2)
 
-    def score_maps(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
-        """``(N, 3, 10, 10)`` prepared frames and ``(N, mission_hidden)`` mission features (or
-        None) -> ``(N, keypoints, C)`` raw per-cell scores of the score maps (steps 1-3
-        before the softmaxes)."""
-        h = self.cell_mid(F.leaky_relu(self.cell_in(self.cell_inputs(cells))))  # (N, C, cell_hidden)
+    def cell_features(self, cells: torch.Tensor) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames -> ``(N, C, cell_hidden)``: step 1, before FiLM."""
+        return self.cell_mid(F.leaky_relu(self.cell_in(self.cell_inputs(cells))))
+
+    def score_maps(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor | None = None
+    ) -> torch.Tensor:
+        """``(N, 3, 10, 10)`` prepared frames (or their ``cell_features`` ``(N, C,
+        cell_hidden)``), ``(N, mission_hidden)`` mission features (or None) and, with
+        ``film_memory``, the ``(N, memory)`` state before this step -> ``(N, keypoints, C)``
+        raw per-cell scores of the score maps (steps 1-3 before the softmaxes)."""
+        h = cells if cells.dim() == 3 else self.cell_features(cells)  # (N, C, cell_hidden)
         if self.film is not None:
-            context = torch.cat([mission, h.amax(1)], dim=1) if self.config.frame_context else mission
-            gamma, beta = self.film(context).unsqueeze(1).chunk(2, dim=2)
+            context = [_summary(mission)] + ([h.amax(1)] if self.config.frame_context else [])
+            if self.config.film_memory != "none":
+                if hidden is None:
+                    raise ValueError(
+                        f"film_memory={self.config.film_memory!r}: score_maps needs the hidden state before the step"
+                    )
+                context.append(hidden if self.config.film_memory == "state" else self.pointed_word(mission, hidden))
+            gamma, beta = self.film(torch.cat(context, dim=1)).unsqueeze(1).chunk(2, dim=2)
             h = h * (1.0 + gamma) + beta
         return self.scores(F.leaky_relu(h)).transpose(1, 2).contiguous()
 
-    def frame_features(self, cells: torch.Tensor, mission: torch.Tensor | None) -> torch.Tensor:
+    def frame_features(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """``score_maps``'s inputs -> ``(N, mix_hidden)``: steps 1-4 before the memory."""
-        raw = self.score_maps(cells, mission)  # (N, K, C)
+        raw = self.score_maps(cells, mission, hidden)  # (N, K, C)
         c = self.config
         logits = _standardise(raw) if c.normalise_maps else raw
         maps, _ = map_features(logits, self.grid, c.nearest_beta, c.anchors, nearest_gain=c.nearest_gain)
         presence = raw.logsumexp(-1)
-        feats = [maps.flatten(1), presence] + ([mission] if mission is not None else [])
+        feats = [maps.flatten(1), presence] + ([_summary(mission)] if mission is not None else [])
         return self.mix(torch.cat(feats, dim=1))
 
     def unroll(
@@ -197,6 +283,8 @@ class MissionPolicy(nn.Module):
         shown at several steps (``visgail.learn.mission_bc.EpisodeBatch``) goes through
         steps 1-4 once, and a state no step shows not at all."""
         b = cells.shape[0]
+        if self.config.film_memory != "none":
+            return self._unroll_film_memory(cells, mission, hidden, steps)
         if steps is None:
             t = cells.shape[1]
             m = None if mission is None else mission.repeat_interleave(t, dim=0)
@@ -207,6 +295,24 @@ class MissionPolicy(nn.Module):
             m = None if mission is None else mission[rows // s]
             feats = self.frame_features(cells.flatten(0, 1)[rows], m)[shown]
         return self.decide(feats, hidden)
+
+    def _unroll_film_memory(
+        self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor, steps: torch.Tensor | None
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """``unroll`` with ``film_memory`` ``"state"`` or ``"words"``: step 1 once per state,
+        steps 2-5 step by step."""
+        b, s = cells.shape[:2]
+        if steps is None:
+            h = self.cell_features(cells.flatten(0, 1)).unflatten(0, (b, s))  # (B, T, C, cell_hidden)
+        else:
+            rows, shown = distinct_states(steps, s)
+            h = self.cell_features(cells.flatten(0, 1)[rows])[shown]
+        outs = []
+        for frame in h.unbind(1):  # unbind's backward stacks once; h[:, t]'s zero-fills h per step
+            feats = self.frame_features(frame, mission, hidden)
+            out, hidden = self.decide(feats.unsqueeze(1), hidden)
+            outs.append(out)
+        return torch.cat(outs, dim=1), hidden
 
     def decide(self, feats: torch.Tensor, hidden: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """``(B, T, mix_hidden)`` features of ``T`` consecutive steps and ``(B, memory)``
