@@ -132,11 +132,15 @@ class MissionPolicyConfig:
       attention over its tokens, queries FC(``embed``) of the state, keys FC(``embed``) of
       each token's word plus position embeddings), and the pointed-at word's embedding joins FiLM's context: the
       memory picks *which* word matters now ("Goal 2", then "Goal 0", ...), the word
-      itself says what to light, so an order never trained on is made of known steps.
+      itself says what to light, so that an order never trained on is made of known steps.
 
     With ``"state"`` or ``"words"`` the steps of an episode run one after another through
-    steps 2-4 (step 1 still runs once per state). Needs ``conditioning="film"`` and
-    ``memory > 0``."""
+    steps 2-4 (step 1 still runs once per state), at 2.5-3.1x the CPU time of a run. Needs
+    ``conditioning="film"`` and ``memory > 0``. Off in notebook 08: in probes on Games 2 and
+    4 trained alone (2026-12-22, seeds 0 and 1, the README's notebook 08 section) ``"state"``
+    took Game 2 from 1.75x and 1.55x the expert's steps to 1.07x and 1.02x but its held-out
+    order from 99.5% success to 29.5% and 71.0%, and ``"words"`` trained unstably (its loss
+    rising by up to 0.8 nats a step from one epoch to the next)."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
