@@ -150,6 +150,46 @@ def test_colour_groups_of_a_batch_serve_its_minibatches_and_every_keypoint_net()
         CellKeypointEncoder(grid=5, matmul=True)(groups)
 
 
+def test_small_batches_without_gradients_skip_the_grouping_and_agree():
+    """A rollout step's batch (at most ``PLAIN_FRAMES``) under ``no_grad`` takes the
+    per-cell path: the same keypoints as the grouped path with gradients on; the grouped
+    path is what a batch with gradients, or a bigger one, takes."""
+    from unittest import mock
+
+    from visgail.learn import keypoints
+
+    torch.manual_seed(0)
+    enc = CellKeypointEncoder(matmul=True)
+    x = _frames(1, 150)[:64]
+    with_grad = enc(x).detach()
+    with mock.patch.object(keypoints, "grouped_keypoints", side_effect=AssertionError("grouped")):
+        with torch.no_grad():
+            without = enc(x)
+        with pytest.raises(AssertionError, match="grouped"):
+            enc(x)  # gradients on: grouped
+    assert torch.allclose(without, with_grad, atol=1e-6)
+    big = _frames(1, 150).repeat(20, 1, 1, 1)[: keypoints.PLAIN_FRAMES + 1]
+    assert len(big) == keypoints.PLAIN_FRAMES + 1
+    with mock.patch.object(keypoints, "grouped_keypoints", side_effect=AssertionError("grouped")):
+        with torch.no_grad(), pytest.raises(AssertionError, match="grouped"):
+            enc(big)
+
+
+def test_colour_groups_index_by_tensor_slice_and_mask_alike():
+    from visgail.learn.keypoints import group_frames
+    from visgail.learn.nets import ValueNet
+
+    torch.manual_seed(0)
+    value = ValueNet(CellKeypointEncoder(matmul=True))
+    groups = group_frames(_frames(1, 150), value)
+    idx = torch.tensor([5, 0, 7, 7])
+    mask = torch.zeros(len(groups), dtype=torch.bool)
+    mask[[0, 5, 7]] = True
+    assert torch.equal(groups[idx].tables, groups.tables[:, idx])
+    assert torch.equal(groups[2:9].tables, groups.tables[:, 2:9])
+    assert torch.equal(groups[mask].tables, groups.tables[:, [0, 5, 7]])
+
+
 def _standardised_maps(anchor: tuple[int, int], instances: list[tuple[int, int]]) -> torch.Tensor:
     """``(1, 2, 100)`` standardised score maps: map 0 peaks at ``anchor``, map 1 at ``instances``."""
     raw = torch.zeros(1, 2, 100)

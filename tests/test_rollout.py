@@ -177,3 +177,50 @@ def test_transition_next_obs_is_the_true_next_state(maze_batches):
         np.testing.assert_array_equal(nxt[-1][last], batch.next_obs[last])
         if after is not None:
             np.testing.assert_array_equal(batch.next_obs, after)
+
+
+def test_rollout_can_prepare_each_frame_as_it_arrives():
+    """``prepare``: the batch holds the prepared frames (obs, next_obs and final_obs, the
+    same as preparing the raw batch afterwards), the policy reads them, and the returned
+    state holds the env's own frames, so the next collection goes on as without it."""
+    import functools
+
+    from visgail.learn.keypoints import CellKeypointEncoder
+    from visgail.learn.nets import prepare_observations
+
+    torch.manual_seed(0)
+    policy = Policy(CellKeypointEncoder(matmul=True), discrete=False, log_std_init=0.5)
+    prepare = functools.partial(prepare_observations, policy.encoder)
+    runs = []
+    for fn in (None, prepare):
+        venv = _maze()
+        state = start_rollout(venv, 3)
+        gen = torch.Generator().manual_seed(3)
+        batch, state = collect_rollout(policy, venv, 16, state=state, generator=gen, prepare=fn)
+        runs.append((batch, state))
+        venv.close()
+    (raw, raw_state), (done, done_state) = runs
+    assert len(raw.final_obs) > 0  # episodes ended inside the collection
+    assert done.obs.shape == (16, 4, 3, 10, 10) and done.obs.dtype == np.float32
+    # the pooling's products round by batch size (here 4 frames a step, 1-3 finished
+    # episodes, against all 64 at once): equal up to float32 rounding
+    close = functools.partial(np.testing.assert_allclose, rtol=0, atol=1e-6)
+    close(done.obs.reshape(64, 3, 10, 10), prepare(raw.obs.reshape(64, 53, 53, 3)))
+    close(done.next_obs, prepare(raw.next_obs))
+    close(done.final_obs, prepare(raw.final_obs))
+    np.testing.assert_allclose(done.log_probs, raw.log_probs, atol=1e-5)
+    np.testing.assert_array_equal(done_state.obs, raw_state.obs)
+    assert done_state.obs.dtype == np.uint8
+
+
+def test_batch_values_read_the_observations_in_the_form_given(maze_batches):
+    policy, batch, _, _ = maze_batches
+    from visgail.learn.nets import ValueNet
+
+    torch.manual_seed(0)
+    value = ValueNet(ImageEncoder())
+    flat = torch.as_tensor(batch.obs.reshape(-1, 53, 53, 3))
+    for a, b in zip(batch_values(value, batch), batch_values(value, batch, obs=flat, chunk=7), strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="obs holds 63 observations, the batch 64"):
+        batch_values(value, batch, obs=flat[:63])

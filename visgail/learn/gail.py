@@ -37,6 +37,7 @@ config; written atomically every ``checkpoint_every`` iterations and at the end)
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import time
@@ -74,7 +75,7 @@ from visgail.learn.gail_config import GAILConfig, GAILModels, build_models, buil
 from visgail.learn.nets import Policy, prepare_observations
 from visgail.learn.onpolicy import episode_metrics, update_from_batch
 from visgail.learn.precision import autocast
-from visgail.learn.rollout import RolloutBatch, RolloutState, collect_rollout, start_rollout
+from visgail.learn.rollout import RolloutState, collect_rollout, start_rollout
 from visgail.learn.trpo import check_finite
 
 
@@ -115,9 +116,13 @@ def gail_step(
         t0 = time.perf_counter()
         gen = torch.Generator().manual_seed(iteration_seed(seed, iteration, 0))
         rng = np.random.default_rng(iteration_seed(seed, iteration, 1))
-        batch, next_state = collect_rollout(models.policy, venv, config.n_steps, state=state, generator=gen)
-        if config.encoder == "keypoints":  # pool every frame once, not at every epoch's minibatch
-            batch, expert = prepared_batch(models.policy.encoder, batch), prepared_expert(models.policy.encoder, expert)
+        prepare = None
+        if config.encoder == "keypoints":  # pool every frame once, as it arrives, not at every minibatch
+            prepare = functools.partial(prepare_observations, models.policy.encoder)
+            expert = prepared_expert(models.policy.encoder, expert)
+        batch, next_state = collect_rollout(
+            models.policy, venv, config.n_steps, state=state, generator=gen, prepare=prepare
+        )
         t1 = time.perf_counter()
         t, n = batch.num_steps, batch.num_envs
         extra: dict[str, float] = {}
@@ -236,19 +241,6 @@ def _state_digest(state: dict | None) -> str | None:
         h.update(name.encode())
         h.update(tensor.detach().cpu().contiguous().numpy().tobytes())
     return h.hexdigest()
-
-
-def prepared_batch(encoder: torch.nn.Module, batch: RolloutBatch) -> RolloutBatch:
-    """``batch`` with its observations through ``encoder``'s parameter-free first step
-    (``visgail.learn.nets.prepare_observations``)."""
-    t, n = batch.num_steps, batch.num_envs
-    obs = prepare_observations(encoder, batch.obs.reshape(t * n, *batch.obs.shape[2:]))
-    return dataclasses.replace(
-        batch,
-        obs=obs.reshape(t, n, *obs.shape[1:]),
-        next_obs=prepare_observations(encoder, batch.next_obs),
-        final_obs=prepare_observations(encoder, batch.final_obs).reshape(-1, *obs.shape[1:]),
-    )
 
 
 def prepared_expert(encoder: torch.nn.Module, expert: ExpertDataset) -> ExpertDataset:

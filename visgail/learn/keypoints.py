@@ -73,6 +73,11 @@ distinct cell colours per cell of a frame: its ``(B, U)`` tables then stay withi
 times the plain path's ``(B, cells, hidden)`` tensors. Game 1's discrete frames hold 40-90
 distinct colours in a minibatch of 256; continuous ones, where the agent sits between
 cells, about 180 (measured: 3x faster grouped than plain there)."""
+PLAIN_FRAMES = 256
+"""``forward`` (``matmul`` mode) without gradients skips the colour grouping for batches of at
+most this many frames (a rollout step's): finding the distinct colours then costs more than
+the per-cell MLP on every cell (measured on 2 threads: 0.39 against 0.76 ms for 64 frames,
+1.09 against 1.66 ms for 256, equal at 512)."""
 PREPARE_CHUNK = 64
 """Frames ``prepare`` pools at a time (``matmul`` mode): a chunk's float copy fits in cache."""
 
@@ -187,6 +192,8 @@ class ColourGroups:
         return self.tables.device
 
     def __getitem__(self, idx) -> ColourGroups:
+        if isinstance(idx, torch.Tensor) and idx.dim() == 1 and not idx.is_floating_point() and idx.dtype != torch.bool:
+            return ColourGroups(self.palette, self.tables.index_select(1, idx), self.grid)  # a minibatch: 3x cheaper
         return ColourGroups(self.palette, self.tables[:, idx], self.grid)
 
 
@@ -281,9 +288,10 @@ class CellKeypointEncoder(nn.Module):
             return grouped_keypoints(self.cell_scores(obs.palette), obs.tables)
         if self.matmul:
             x = obs if self.is_prepared(obs) else self.prepare(obs)
-            groups = self.group(x)
-            if groups is not None:
-                return self(groups)
+            if torch.is_grad_enabled() or x.shape[0] > PLAIN_FRAMES:
+                groups = self.group(x)
+                if groups is not None:
+                    return self(groups)
             obs = x
         p = self.cell_logits(obs).softmax(-1)
         return torch.cat([p @ self.grid_x, p @ self.grid_y], dim=1)

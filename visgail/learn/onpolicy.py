@@ -89,11 +89,13 @@ def update_from_batch(
     if not isinstance(config, OptimizerConfig):
         raise TypeError(f"config must be a TRPOConfig or a PPOConfig, got {type(config).__name__}")
     check_finite("rewards", rewards)
-    values, next_values = batch_values(value_net, batch, device=device)
-    check_finite("values", values)
-    adv, ret = gae(rewards, values, next_values, batch.terminated, batch.truncated, config.gamma, config.lam)
     t, n = batch.num_steps, batch.num_envs
     obs = torch.as_tensor(batch.obs.reshape(t * n, *batch.obs.shape[2:]), device=device)
+    if isinstance(config, PPOConfig):  # keypoint encoders: colours found once, not per minibatch
+        obs = group_frames(obs, policy, value_net)
+    values, next_values = batch_values(value_net, batch, device=device, obs=obs)
+    check_finite("values", values)
+    adv, ret = gae(rewards, values, next_values, batch.terminated, batch.truncated, config.gamma, config.lam)
     actions = torch.as_tensor(batch.actions.reshape(t * n, *batch.actions.shape[2:]), device=device)
     adv_t, ret_t = torch.as_tensor(adv.reshape(-1), device=device), torch.as_tensor(ret.reshape(-1), device=device)
     values_t = torch.as_tensor(values.reshape(-1), device=device)
@@ -101,7 +103,6 @@ def update_from_batch(
     if isinstance(config, PPOConfig):
         if policy_optimizer is None:
             raise ValueError("a PPOConfig needs policy_optimizer (visgail.learn.ppo.ppo_optimizer(policy, config))")
-        obs = group_frames(obs, policy, value_net)  # keypoint encoders: colours found once, not per minibatch
         if old_log_probs is None:
             with torch.no_grad():
                 old_log_probs = policy.log_prob(obs, actions)

@@ -178,8 +178,8 @@ def ppo_step(
     steps, epochs_run, approx_kl = 0, 0, 0.0
     separate = _disjoint(policy, value_net)
 
-    def minibatch_value_loss(idx: torch.Tensor) -> torch.Tensor:
-        v_loss = value_loss(value_net(obs[idx]), old_values[idx], returns[idx], config.value_clip)
+    def minibatch_value_loss(mb_obs, idx: torch.Tensor) -> torch.Tensor:
+        v_loss = value_loss(value_net(mb_obs), old_values[idx], returns[idx], config.value_clip)
         check_finite("value loss", v_loss)
         return v_loss
 
@@ -191,14 +191,15 @@ def ppo_step(
             adv = advantages[idx]
             if len(idx) > 1:
                 adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-            dist = policy(obs[idx])
+            mb_obs = obs[idx]  # indexed once for both nets
+            dist = policy(mb_obs)
             log_probs = dist.log_prob(actions[idx])
             surrogate, ratio = clipped_surrogate(log_probs, old_log_probs[idx], adv, config.clip)
             entropy = dist.entropy().mean()
             loss = -surrogate - config.entropy_coef * entropy
             check_finite("policy loss", loss)
             if separate:  # one backward pass for both losses: the same gradients, half the passes
-                v_loss = minibatch_value_loss(idx)
+                v_loss = minibatch_value_loss(mb_obs, idx)
                 policy_optimizer.zero_grad()
                 value_optimizer.zero_grad()
                 (loss + v_loss).backward()
@@ -206,7 +207,7 @@ def ppo_step(
                 _clip_and_step(value_optimizer, config.max_grad_norm)
             else:  # the value net reads parameters the policy step just moved
                 sums["grad_norm"] += _step(policy_optimizer, loss, config.max_grad_norm)
-                v_loss = minibatch_value_loss(idx)
+                v_loss = minibatch_value_loss(mb_obs, idx)
                 _step(value_optimizer, v_loss, config.max_grad_norm)
             with torch.no_grad():
                 log_ratio = log_probs - old_log_probs[idx]

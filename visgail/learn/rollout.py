@@ -140,7 +140,8 @@ def _final_successes(info: dict[str, Any], done: np.ndarray) -> np.ndarray | Non
 class _EpisodeLog:
     """Running per-env counters and the list of episodes that ended."""
 
-    def __init__(self, state: RolloutState) -> None:
+    def __init__(self, state: RolloutState, prepare: Callable[[np.ndarray], np.ndarray]) -> None:
+        self.prepare = prepare
         self.returns = state.episode_returns.astype(np.float64).copy()
         self.lengths = state.episode_lengths.astype(np.int64).copy()
         self.ended: dict[str, list] = {k: [] for k in ("obs", "index", "ret", "len", "term", "succ")}
@@ -155,7 +156,7 @@ class _EpisodeLog:
         if not np.array_equal(mask, done):
             raise RuntimeError(f"step {t}: info['_final_obs'] {mask} does not match the done envs {done}")
         idx = np.nonzero(done)[0]
-        self.ended["obs"].extend(np.asarray(info["final_obs"])[idx])
+        self.ended["obs"].extend(self.prepare(np.stack(np.asarray(info["final_obs"])[idx])))
         self.ended["index"].extend((t, int(n)) for n in idx)
         self.ended["ret"].extend(self.returns[idx])
         self.ended["len"].extend(self.lengths[idx])
@@ -190,6 +191,7 @@ def collect_rollout(
     generator: torch.Generator,
     device: str | torch.device = "cpu",
     progress: bool = False,
+    prepare: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> tuple[RolloutBatch, RolloutState]:
     """Step ``venv`` ``n_steps`` times from ``state`` with actions sampled from ``policy``.
 
@@ -202,6 +204,11 @@ def collect_rollout(
         generator: the ``torch.Generator`` all action noise comes from (on ``device``).
         device: where the policy runs.
         progress: show a tqdm bar over the ``T`` steps.
+        prepare: a parameter-free map of ``(N, *obs_shape)`` observations, applied to each
+            step's frames before the policy reads them (e.g. ``visgail.learn.nets.
+            prepare_observations`` with a keypoint encoder: each frame pooled once, as it
+            arrives); the batch's ``obs``, ``next_obs`` and ``final_obs`` then hold its
+            outputs, and the returned state the env's own observations.
 
     Returns:
         The ``RolloutBatch`` and the ``RolloutState`` to continue from.
@@ -210,9 +217,11 @@ def collect_rollout(
     if isinstance(n_steps, bool) or not isinstance(n_steps, (int, np.integer)) or n_steps < 1:
         raise ValueError(f"n_steps must be a positive integer, got {n_steps!r}")
     n = venv.num_envs
-    obs = np.asarray(state.obs)
-    if obs.shape[0] != n:
-        raise ValueError(f"state.obs holds {obs.shape[0]} observations for {n} environments")
+    raw = np.asarray(state.obs)
+    if raw.shape[0] != n:
+        raise ValueError(f"state.obs holds {raw.shape[0]} observations for {n} environments")
+    prepare = prepare or (lambda frames: frames)
+    obs = prepare(raw)
     discrete = bool(policy.discrete)
     buf_obs = np.empty((n_steps, *obs.shape), dtype=obs.dtype)
     buf_logp = np.empty((n_steps, n), dtype=np.float32)
@@ -220,7 +229,7 @@ def collect_rollout(
     buf_term = np.empty((n_steps, n), dtype=bool)
     buf_trunc = np.empty((n_steps, n), dtype=bool)
     actions_list: list[np.ndarray] = []
-    log = _EpisodeLog(state)
+    log = _EpisodeLog(state, prepare)
     for t in tqdm(range(n_steps), desc="rollout", disable=not progress, leave=False):
         dist = policy(torch.as_tensor(obs, device=device))
         act = sample_actions(dist, generator)
@@ -228,8 +237,9 @@ def collect_rollout(
         buf_logp[t] = dist.log_prob(act).cpu().numpy()
         act_np = act.cpu().numpy().astype(np.int64 if discrete else np.float32)
         actions_list.append(act_np)
-        obs, rew, term, trunc, info = venv.step(env_actions(act_np, venv.single_action_space))
-        obs = np.asarray(obs)
+        raw, rew, term, trunc, info = venv.step(env_actions(act_np, venv.single_action_space))
+        raw = np.asarray(raw)
+        obs = prepare(raw)
         buf_rew[t], buf_term[t], buf_trunc[t] = rew, term, trunc
         log.step(t, buf_rew[t], buf_term[t], buf_term[t] | buf_trunc[t], info)
     batch = RolloutBatch(
@@ -242,7 +252,7 @@ def collect_rollout(
         next_obs=obs.copy(),
         **log.arrays(obs.shape[1:], obs.dtype),
     )
-    return batch, RolloutState(obs.copy(), log.returns.copy(), log.lengths.copy())
+    return batch, RolloutState(raw.copy(), log.returns.copy(), log.lengths.copy())
 
 
 @torch.no_grad()
@@ -252,21 +262,29 @@ def batch_values(
     *,
     device: str | torch.device = "cpu",
     chunk: int = 1024,
+    obs: Any = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """``V(s_t)`` and ``V`` of the state after each step, both ``(T, N)`` float32, for ``gae``.
 
     The state after step ``t`` is ``obs[t + 1]``, ``next_obs`` after the last step, and
     ``final_obs`` where the step ended an episode (its value is unused after a
     termination). ``value_fn`` maps ``(B, *obs_shape)`` tensors to ``(B,)``; it runs on
-    chunks of ``chunk`` observations.
+    chunks of ``chunk`` observations. ``obs``: the batch's ``T * N`` observations in a
+    form ``value_fn`` reads and ``obs[a:b]`` slices, e.g. a keypoint encoder's
+    ``ColourGroups`` built once for the whole update (default: ``batch.obs``).
     """
 
-    def run(obs: np.ndarray) -> np.ndarray:
-        out = [value_fn(torch.as_tensor(obs[i : i + chunk], device=device)) for i in range(0, len(obs), chunk)]
+    def run(frames) -> np.ndarray:
+        chunks = [frames[i : i + chunk] for i in range(0, len(frames), chunk)]
+        out = [value_fn(torch.as_tensor(c, device=device) if isinstance(c, np.ndarray) else c) for c in chunks]
         return torch.cat(out).float().cpu().numpy() if out else np.zeros(0, dtype=np.float32)
 
     t, n = batch.num_steps, batch.num_envs
-    values = run(batch.obs.reshape(t * n, *batch.obs.shape[2:])).reshape(t, n)
+    if obs is None:
+        obs = batch.obs.reshape(t * n, *batch.obs.shape[2:])
+    elif len(obs) != t * n:
+        raise ValueError(f"obs holds {len(obs)} observations, the batch {t * n}")
+    values = run(obs).reshape(t, n)
     next_values = np.concatenate([values[1:], run(batch.next_obs)[None]], axis=0)
     if len(batch.final_index):
         next_values[batch.final_index[:, 0], batch.final_index[:, 1]] = run(batch.final_obs)
