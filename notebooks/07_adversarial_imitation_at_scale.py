@@ -152,25 +152,27 @@ def row(run):
 # %% [markdown]
 # ## Which runs get 5 seeds
 #
-# One iteration (2,048 policy steps) costs 0.43 to 2.4 s on one core of the machines this
+# One iteration (2,048 policy steps) costs 0.3 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
-# records them). In the committed run (an Intel Xeon with AMX, 2026-12-17) a 1,003,520-step run
-# from a BC start, its evaluations included, took 242-295 CPU-s with discrete moves and 375-389
-# with continuous ones; 1M steps for all 18 runs, the many-hot yardstick (709 CPU-s at 401,408
-# steps) and the recurrent BC agent would take well over an hour on two cores. So the 10
-# headline runs, on which the targets are measured, get the 1,003,520 steps (490
-# iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408
-# (`budget="paper"` gives every run 1,003,520). The committed run took 60 minutes, over the
-# issue's 45 (headline 1,703 s, recurrent BC 829 s, comparisons 1,050 s).
+# records them). In the committed run (an AMD EPYC with AVX2, 2026-12-23) a 1,003,520-step run
+# from a BC start, its evaluations included, took 192-218 CPU-s with discrete moves and 237-262
+# with continuous ones, and the many-hot yardstick 726 CPU-s at 401,408 steps (its paper network
+# is real arithmetic: a 3x3 convolution and a 3,200-wide layer, about 3.3 s an iteration). 1M
+# steps for all 18 runs and the recurrent BC agent would take about 49 minutes on two cores of
+# that machine, over the 45 (an estimate from those costs; `budget="paper"` runs it). So
+# the 10 headline runs, on which the targets are measured, get the 1,003,520 steps (490
+# iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408. The
+# committed run took **2,548 s (42.5 minutes)**: headline 1,188 s, recurrent BC 614 s,
+# comparisons 734 s.
 #
 # What the headline curves show (committed run, seed means on 100 layouts): with discrete moves
-# they are flat from the first point (6.4-6.7 steps to the goal from 100,352 to 903,168 steps,
-# the expert 6.5, 100% success), with one seed at 9.3 steps at the last point; with continuous
-# moves they reach 5.0 steps (the expert 5.05) at 301,056 steps and then wander between 5.2 and
-# 8.1 (99.0-100% success) to the end. Both plateau long before 1M: more steps would not change
-# the verdicts. Among the comparisons the positive-reward collapses show at the first curve
-# point; over its last three points the from-scratch run hovers at 88-98% success and 80-102
-# steps, and DAC's absorbing run swings between 94% and 100%.
+# they are flat from the first point (6.3-6.7 steps to the goal from 100,352 to 1,003,520
+# steps, the expert 6.5, 100% success at every point); with continuous moves they fall from
+# 9.7-10.4 steps (98.4-98.6% success) over the first two points to 5.2-5.4 (the expert 5.05,
+# 100%) from 501,760 to 802,816 steps, and end at 5.9-6.5 (99.6-99.8%). Both plateau well
+# before 1M: more steps would not change the verdicts. Among the comparisons the positive-reward
+# collapses show at the first curve point; over its last three points the from-scratch run
+# holds 90-93% success at 82-97 steps, and DAC's absorbing run swings between 27% and 96%.
 #
 # **5 seeds:** `log D` from a BC start, both action types (10 runs): the runs the targets are
 # measured on. **One seed (seed 0, discrete):** every comparison (the other rewards, the
@@ -228,7 +230,11 @@ plt.show()
 # continuous seed stalled on 3 of its 500 layouts; on seeds 5-9, outside this notebook, the
 # cosine misses on 2 of 5 and the constant rate on 1: see `AdversarialBudget.recurrent_bc`)
 # (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
-# demonstrations; evaluated on the same 500 layouts per seed as the runs above.
+# demonstrations; evaluated on the same 500 layouts per seed as the runs above. The continuous
+# loss starts on a plateau near 1.4 (the mean move, not the goal's direction); a seed leaves it
+# after a few epochs or after 20 or more, and on the committed run's CPU (an AMD EPYC, where the
+# same seeds round differently from the Xeon with AMX that gave 5 of 5 before) continuous seed 1
+# never does: final loss 1.25 against -2.0 to -2.1, 35.8% success.
 
 # %%
 recurrent_runs = sweep(
