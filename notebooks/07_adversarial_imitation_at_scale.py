@@ -158,8 +158,8 @@ def row(run):
 # from a BC start, its evaluations included, took 192-218 CPU-s with discrete moves and 237-262
 # with continuous ones, and the many-hot yardstick 726 CPU-s at 401,408 steps (its paper network
 # is real arithmetic: a 3x3 convolution and a 3,200-wide layer, about 3.3 s an iteration). 1M
-# steps for all 18 runs and the recurrent BC agent would take about 49 minutes on two cores of
-# that machine, over the 45 (an estimate from those costs; `budget="paper"` runs it). So
+# steps for all 18 runs and the recurrent BC agent take about 58 minutes on two cores of that
+# machine, over the 45 (`budget="paper"` runs it: the README reports that run). So
 # the 10 headline runs, on which the targets are measured, get the 1,003,520 steps (490
 # iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408. The
 # committed run took **2,548 s (42.5 minutes)**: headline 1,188 s, recurrent BC 614 s,
