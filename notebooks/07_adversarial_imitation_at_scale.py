@@ -218,23 +218,30 @@ save_figure(fig, figures_dir / "07_budget_curves.png")
 plt.show()
 
 # %% [markdown]
-# ## A recurrent BC agent: memory and the 8 symmetries, no adversary
+# ## A recurrent BC agent: memory, the 8 symmetries and Goal1 redrawn, no adversary
 #
 # Notebook 08's agent (`visgail.learn.mission_policy.MissionPolicy`: per-cell features, keypoint
 # summaries and a 16-wide GRU over time steps; without the frame context notebook 08 added
 # later for Game 3, `visgail.studies.recurrent_bc.NETWORK`; Game 1's mission text is the same in every
 # episode, so what it adds over the keypoint policy is memory) trained by BC on whole
 # demonstrations: the same 100 each seed's adversarial runs see, under the square's 8
-# symmetries (800 episodes), for `B.recurrent_bc.epochs` epochs, the learning rate annealed
-# on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`; at a constant rate one
-# continuous seed stalled on 3 of its 500 layouts; on seeds 5-9, outside this notebook, the
-# cosine misses on 2 of 5 and the constant rate on 1: see `AdversarialBudget.recurrent_bc`)
+# symmetries (800 episodes), each also in `B.recurrent_distractors` copies with Goal1 redrawn
+# (`visgail.learn.augment.move_distractor`: Goal1 neither blocks nor ends an episode and the
+# expert ignores it, so a copy is as likely a layout as the original, with the same moves; an
+# epoch shows one version of each of the 800, drawn anew), for `B.recurrent_bc.epochs` epochs,
+# the learning rate annealed on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`),
+# from the best of `B.recurrent_bc.restarts` initialisations by training loss after
+# `B.recurrent_bc.restart_epochs` epochs (`visgail.learn.mission_bc.fit_bc`)
 # (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
-# demonstrations; evaluated on the same 500 layouts per seed as the runs above. The continuous
-# loss starts on a plateau near 1.4 (the mean move, not the goal's direction); a seed leaves it
-# after a few epochs or after 20 or more, and on the committed run's CPU (an AMD EPYC, where the
-# same seeds round differently from the Xeon with AMX that gave 5 of 5 before) continuous seed 1
-# never does: final loss 1.25 against -2.0 to -2.1, 35.8% success.
+# demonstrations; evaluated on the same 500 layouts per seed as the runs above.
+#
+# Why each piece (measured outside this notebook, continuous seeds 0-9, README): the continuous
+# loss starts on a plateau near 1.4 (the mean move, not the goal's direction) that an
+# initialisation leaves after 2 to 9 epochs, or now and then not at all (seed 1's own, 40.66x);
+# the restarts remove that. A trained agent can also stall on a rare layout: without the
+# copies, seed 2 headed for a bottom corner and stayed there on the 2 of its 500 layouts where
+# Goal1 sat beside Goal0 on the bottom edge (1.241x at 99.6%); with Goal1 anywhere else the
+# same agent reached Goal0 in 5-9 steps. The copies show the agent many more places of Goal1.
 
 # %%
 recurrent_runs = sweep(
@@ -250,13 +257,16 @@ recurrent_rows = [
         "expert_steps": r["expert"]["mean"],
         "expert_queries": r["expert_queries"],
         "final_loss": r["history"][-1]["train_loss"],
+        "init": r["restarts"]["chosen"],
+        "init_losses": [round(x, 3) for x in r["restarts"]["losses"]],
         "cpu_s": r["cpu_s"],
     }
     for r in recurrent_runs
 ]
 print(
     f"recurrent BC: {B.recurrent_bc.epochs} epochs ({B.recurrent_bc.lr_schedule} learning rate)"
-    f" over {recurrent_runs[0]['demonstrations']} episodes"
+    f" over {recurrent_runs[0]['demonstrations']} episodes, the best of {B.recurrent_bc.restarts}"
+    f" initialisations by training loss after {B.recurrent_bc.restart_epochs} epochs"
 )
 print(pd.DataFrame(recurrent_rows).round(3).to_string(index=False))
 
@@ -274,7 +284,7 @@ def per_seed(rows, key):
     return [float(r[key]) for r in sorted(rows, key=lambda r: r["seed"])]
 
 
-RECURRENT = "recurrent BC (memory, 8 symmetries)"
+RECURRENT = "recurrent BC (memory, 8 symmetries, Goal1 redrawn)"
 target, target_frame = {}, []
 for a in ACTION_TYPES:
     rows = [r for r in headline_rows if r["action_type"] == a]
@@ -502,6 +512,9 @@ results = {
         "rows": recurrent_rows,
         "epochs": B.recurrent_bc.epochs,
         "lr_schedule": B.recurrent_bc.lr_schedule,
+        "restarts": B.recurrent_bc.restarts,
+        "restart_epochs": B.recurrent_bc.restart_epochs,
+        "distractor_copies": B.recurrent_distractors,
         "agent": RECURRENT,
     },
     "headline": {

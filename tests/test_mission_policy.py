@@ -17,6 +17,7 @@ from visgail.learn.mission_bc import (
     MissionEnvPolicy,
     dagger_episodes,
     episode_loss,
+    fit_bc,
     train_bc,
 )
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
@@ -124,6 +125,71 @@ def test_bc_runs_each_epoch_at_its_scheduled_learning_rate(schedule):
     assert [h["lr"] for h in history] == pytest.approx(want)
     assert opt.param_groups[0]["lr"] == pytest.approx(want[-1])  # the last epoch's step ran at it
     assert history[-1]["train_loss"] < history[0]["train_loss"]
+
+
+def _tiny_episodes():
+    images, missions = _frames(8, seed=3)
+    cells = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True).prepare(images)
+    return Episodes(cells=cells, actions=torch.tensor([0, 1, 2, 3, 3, 2, 1, 0]), starts=np.array([0, 2, 4, 6, 8]),
+                    missions=missions[:4], games=np.full(4, 2))  # fmt: skip
+
+
+def _weights(policy):
+    return torch.cat([p.detach().flatten() for p in policy.parameters()])
+
+
+def test_a_schedule_split_in_two_calls_trains_as_one_call():
+    data, config = _tiny_episodes(), MissionBCConfig(lr=2e-3, lr_schedule="cosine", batch_episodes=2)
+    runs = []
+    for parts in ([(0, 4)], [(0, 1), (1, 3)]):
+        torch.manual_seed(0)
+        policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+        opt, rng, history = torch.optim.Adam(policy.parameters(), lr=config.lr), np.random.default_rng(0), []
+        for first, n in parts:
+            train_bc(policy, data, config, epochs=n, opt=opt, rng=rng, history=history, phase="bc", schedule=(first, 4))
+        runs.append((_weights(policy), history))
+    assert torch.equal(runs[0][0], runs[1][0])
+    assert runs[0][1] == runs[1][1]  # the same epochs, learning rates and losses
+
+
+def test_fit_bc_with_one_initialisation_is_a_single_seeded_run():
+    data, config = _tiny_episodes(), MissionBCConfig(epochs=3, batch_episodes=2, lr_schedule="cosine")
+    make = lambda: MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)  # noqa: E731
+    history = []
+    fit = fit_bc(make, data, config, seed=5, history=history)
+    torch.manual_seed(5)
+    policy, want = make(), []
+    opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
+    train_bc(policy, data, config, epochs=3, opt=opt, rng=np.random.default_rng([5, 8]), history=want, phase="bc")
+    assert torch.equal(_weights(fit.policy), _weights(policy)) and history == want
+    assert fit.chosen == 0 and fit.restart_losses == [want[-1]["train_loss"]]
+
+
+def test_fit_bc_trains_on_the_initialisation_with_the_lowest_loss_after_its_tried_epochs():
+    data = _tiny_episodes()
+    config = MissionBCConfig(epochs=4, batch_episodes=2, lr_schedule="cosine", restarts=3, restart_epochs=2)
+    make = lambda: MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)  # noqa: E731
+    history = []
+    fit = fit_bc(make, data, config, seed=2, history=history)
+    assert len(fit.restart_losses) == 3 and len(set(fit.restart_losses)) == 3  # three different starts
+    assert fit.chosen == int(np.argmin(fit.restart_losses))
+    assert [h["epoch"] for h in history] == [0, 1, 2, 3] and history[1]["train_loss"] == min(fit.restart_losses)
+    assert [h["lr"] for h in history] == pytest.approx([config.epoch_lr(e, 4) for e in range(4)])
+    again = fit_bc(make, data, config, seed=2, history=[])
+    assert torch.equal(_weights(again.policy), _weights(fit.policy))  # reproducible from its seed
+
+
+@pytest.mark.parametrize(
+    "kwargs,match",
+    [
+        ({"restarts": 0}, "restarts must be a positive integer, got 0"),
+        ({"restarts": 2, "restart_epochs": 11}, r"restart_epochs must be at most epochs \(10\), got 11"),
+        ({"restarts": 2, "ema_decay": 0.9}, "restarts > 1 with ema_decay > 0"),
+    ],
+)
+def test_bad_restart_settings_are_clear_errors(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        MissionBCConfig(**kwargs)
 
 
 def test_an_unknown_lr_schedule_is_a_clear_error():

@@ -16,7 +16,13 @@ from visgail.studies.recurrent_bc import run_recurrent_bc
 
 pytestmark = pytest.mark.usefixtures("one_thread")
 
-SMALL = replace(BUDGETS["quick"], n_demos=30, n_eval=40, recurrent_bc=MissionBCConfig(epochs=20, batch_episodes=1))
+SMALL = replace(
+    BUDGETS["quick"],
+    n_demos=30,
+    n_eval=40,
+    recurrent_bc=MissionBCConfig(epochs=20, batch_episodes=1),
+    recurrent_distractors=0,
+)
 """30 demonstrations (240 episodes with their images), 20 epochs of one episode a step
 (4,800 Adam steps, about 45 s on one core). The full budget's 100 demonstrations and 80
 epochs are notebook 07's. The loss first sits near ln 4 = 1.39 and then near 1.05 for a
@@ -47,6 +53,19 @@ def test_continuous_moves_run_and_a_rerun_gives_the_same_result(tmp_path):
     again = run_recurrent_bc(1, action_type="continuous", budget="quick", data_dir=str(tmp_path))
     drop = lambda d: {k: v for k, v in d.items() if k != "cpu_s"}  # noqa: E731 (timings differ)
     assert drop(again) == drop(r)
+
+
+def test_with_distractor_copies_an_epoch_still_shows_each_image_once(tmp_path):
+    budget = replace(BUDGETS["quick"], recurrent_distractors=2)
+    r = run_recurrent_bc(0, action_type="continuous", budget=budget, data_dir=str(tmp_path))
+    assert r["distractor_versions"] == 3 and r["demonstrations"] == 8 * budget.n_demos
+    assert all(h["episodes"] == 8 * budget.n_demos for h in r["history"])
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_a_bad_number_of_distractor_copies_is_a_clear_error(bad):
+    with pytest.raises(ValueError, match="AdversarialBudget.recurrent_distractors must be an integer >= 0"):
+        replace(BUDGETS["quick"], recurrent_distractors=bad)
 
 
 @pytest.mark.parametrize(

@@ -24,6 +24,8 @@ def section_07(rep: Report, res: dict) -> None:
     rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
     recurrent = res["recurrent_bc"]
     agent = f"{recurrent['agent']}, {recurrent['epochs']} epochs, {recurrent['lr_schedule']} learning rate"
+    if recurrent.get("restarts", 1) > 1:  # results written before 2026-12-23 have neither field
+        agent += f", best of {recurrent['restarts']} initialisations"
     for a in ("discrete", "continuous"):
         rows = [r for r in res["headline"]["rows"] if r["action_type"] == a]
         mine = [r for r in recurrent["rows"] if r["action_type"] == a]

@@ -20,7 +20,7 @@ AGENT_RADIUS: float = 0.32
 
 
 @lru_cache(maxsize=8)
-def _pixel_grid(scale: int) -> tuple[np.ndarray, np.ndarray, dict[Shape, np.ndarray]]:
+def pixel_grid(scale: int) -> tuple[np.ndarray, np.ndarray, dict[Shape, np.ndarray]]:
     """Per pixel coordinate: its cell, its position in world units, and shape masks."""
     size = IMAGE_SIZE * scale
     u = (np.arange(size) + 0.5) * GRID_SIZE / size  # cell units, cell c spans [c, c+1)
@@ -57,7 +57,7 @@ def render_static(
             f"manyhot must have shape (B, {GRID_SIZE}, {GRID_SIZE}, {len(objects)}) for objects "
             f"{[o.name for o in objects]}, got {manyhot.shape}"
         )
-    cell, _, shapes = _pixel_grid(scale)
+    cell, _, shapes = pixel_grid(scale)
     size = IMAGE_SIZE * scale
     frames = np.empty((states.shape[0], size, size, 3), dtype=np.uint8)
     frames[...] = BACKGROUND
@@ -77,7 +77,7 @@ def render_static(
 def draw_agents(frames: np.ndarray, positions: np.ndarray, *, scale: int = 1) -> None:
     """Draw, in place, the agent's disc of frame ``b`` at ``positions[b] = (x, y)`` (world
     units, cell centres at integers). Rows of NaN are skipped."""
-    _, world, _ = _pixel_grid(scale)
+    _, world, _ = pixel_grid(scale)
     ok = np.isfinite(positions).all(axis=1)
     b = np.nonzero(ok)[0]
     pos = positions[ok]

@@ -11,7 +11,8 @@ Goal2 recoloured in the frames and renamed in the mission together): Game 2's or
 sequence is the same game under any renaming. ``swap_cues`` exchanges the two values of
 a game's cue (Game 3's indicator with its two goals, Game 9's tile types with the
 mission's word), so that each layout is also seen with the other value of the cue and
-the same moves. No new expert labels are drawn.
+the same moves. ``move_distractor`` redraws the cell of an object nothing depends on (Game
+1's Goal1). No new expert labels are drawn.
 """
 
 from __future__ import annotations
@@ -22,10 +23,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from visgail.env.constants import COLOURS, Obj
+from visgail.env.constants import BACKGROUND, COLOURS, IMAGE_SIZE, SHAPES, Obj
 from visgail.env.constants import GRID_SIZE as GRID
 from visgail.env.datasets import ExpertDataset
 from visgail.env.games import cell_mission, corner_mission, half_mission, offset_mission, side_mission
+from visgail.env.render import pixel_grid
 
 SYMMETRIC_GAMES: tuple[int, ...] = (1,)
 """Games whose rules are invariant under the square's 8 symmetries ("go to Goal0");
@@ -160,6 +162,59 @@ def swap_cues(dataset: ExpertDataset) -> ExpertDataset:
     _recolour(dataset.observations, obs, {m: n for a, b in CUE_SWAPS[game] for m, n in ((a, b), (b, a))})
     missions = tuple(swap_cue_mission(game, m) for m in dataset.missions)
     return replace(dataset, observations=obs, missions=missions)
+
+
+DISTRACTORS: dict[int, Obj] = {1: Obj.GOAL1}
+"""Games with an object that nothing depends on, and the object. Game 1 (Section 4.1) draws
+Goal0's cell, then Goal1's uniformly among the other cells, then the agent's start
+uniformly off both; Goal1 neither blocks a move nor ends an episode, and the expert heads
+for Goal0 alone. Given Goal0 and the start, Goal1 is uniform over the other 98 cells: a
+layout with Goal1 redrawn so is as likely as the original, and the expert's moves are the
+same."""
+
+
+def move_distractor(dataset: ExpertDataset, rng: np.random.Generator) -> ExpertDataset:
+    """Every trajectory of an image dataset of a game in ``DISTRACTORS`` with the distractor
+    redrawn from ``rng``, uniformly among the cells that are neither Goal0's nor the agent's
+    start (the game's own distribution given those two; it may draw the same cell). Frames
+    are edited pixel for pixel: in the old cell the distractor's colour becomes the
+    background, in the new cell its shape takes its colour where the background shows (not
+    under the agent's disc, which is drawn on top). Actions, positions and missions stay.
+
+    Exact for our renderer: a frame equals the moved layout's frame rendered afresh (checked
+    in ``tests/test_augment.py``)."""
+    game = dataset.meta.game
+    if game not in DISTRACTORS:
+        raise ValueError(f"game {game} has no distractor: move_distractor takes only games {list(DISTRACTORS)}")
+    if dataset.meta.obs_type != "image":
+        raise ValueError(f"move_distractor edits frames: obs_type must be 'image', got {dataset.meta.obs_type!r}")
+    obj, obs = DISTRACTORS[game], dataset.observations.copy()
+    cell, _, shapes = pixel_grid(obs.shape[1] // IMAGE_SIZE)
+    colour, shape = np.array(COLOURS[obj], np.uint8), shapes[SHAPES[obj]]
+    for i in range(dataset.n_trajectories):
+        rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
+        frames = obs[rows]
+        taken = {_object_cell(frames[0], Obj.GOAL0, cell), tuple(int(v) for v in np.rint(dataset.positions[rows][0]))}
+        old = _object_cell(frames[0], obj, cell)
+        free = [(x, y) for y in range(GRID) for x in range(GRID) if (x, y) not in taken]
+        new = free[int(rng.integers(len(free)))]
+        here = lambda c: (cell[:, None] == c[1]) & (cell[None, :] == c[0])  # noqa: E731 (pixels of cell c)
+        in_old = here(old)[None] & np.all(frames == colour, axis=-1)
+        frames[in_old] = BACKGROUND
+        in_new = (here(new) & shape)[None] & np.all(frames == np.array(BACKGROUND, np.uint8), axis=-1)
+        frames[in_new] = colour
+    return replace(dataset, observations=obs)
+
+
+def _object_cell(frame: np.ndarray, obj: Obj, cell: np.ndarray) -> tuple[int, int]:
+    """The ``(x, y)`` cell of the one ``obj`` in ``frame`` (the cell most of its pixels lie in)."""
+    ys, xs = np.nonzero(np.all(frame == COLOURS[obj], axis=-1))
+    if not len(ys):
+        raise ValueError(f"no {obj.name} in a trajectory's first frame")
+    counts = np.zeros((GRID, GRID), np.int64)
+    np.add.at(counts, (cell[ys], cell[xs]), 1)
+    y, x = np.unravel_index(np.argmax(counts), counts.shape)
+    return int(x), int(y)
 
 
 def _stack(dataset: ExpertDataset, parts: list, missions: list) -> ExpertDataset:

@@ -86,8 +86,19 @@ class MissionBCConfig:
     3.71x, Game 4 1.70x from 2.26x; a rerun that only summed the gradients in another order:
     3.21x and 1.85x), is in the README's notebook 08 section."""
 
+    restarts: int = 1
+    """Initialisations tried by ``fit_bc``: each trains the schedule's first
+    ``restart_epochs`` epochs, and the one with the lowest training loss in its last epoch
+    trains on to ``epochs`` (best of several random restarts, chosen on the training data
+    alone). 1: a single initialisation. Notebook 07's recurrent BC agent uses 3: its
+    continuous loss starts on a plateau near 1.4 that an initialisation leaves after 2 to 9
+    epochs or, now and then, not within the 80 (README, notebook 07)."""
+    restart_epochs: int = 8
+    """Epochs each initialisation trains before ``fit_bc`` chooses (``restarts > 1``)."""
+
     def __post_init__(self) -> None:
-        for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps"):
+        for name in ("epochs", "batch_episodes", "tbptt", "dagger_envs", "dagger_steps", "restarts",
+                     "restart_epochs"):  # fmt: skip
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be a positive integer, got {value!r}")
@@ -99,6 +110,10 @@ class MissionBCConfig:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}: choose one of {list(LR_SCHEDULES)}")
+        if self.restarts > 1 and not self.restart_epochs <= self.epochs:
+            raise ValueError(f"restart_epochs must be at most epochs ({self.epochs}), got {self.restart_epochs!r}")
+        if self.restarts > 1 and self.ema_decay > 0:
+            raise ValueError("restarts > 1 with ema_decay > 0 is not supported: choose one of them")
 
     def epoch_lr(self, epoch: int, epochs: int) -> float:
         """The learning rate of epoch ``epoch`` (from 0) of a ``train_bc`` call of ``epochs``."""
@@ -282,12 +297,16 @@ def train_bc(
     history: list[dict],
     phase: str,
     bar=None,
+    schedule: tuple[int, int] | None = None,
 ) -> None:
     """``epochs`` passes over ``data``, each at ``config.epoch_lr`` (set on every parameter
     group of ``opt``); appends ``{"epoch", "phase", "episodes", "samples", "lr",
-    "train_loss"}`` to ``history`` per epoch. With ``config.ema_decay``, the policy ends
-    with the moving average of its weights over this call's steps (``train_loss`` is the
-    raw weights' during training)."""
+    "train_loss"}`` to ``history`` per epoch. ``schedule`` ``(first, total)``: these epochs
+    are epochs ``first, first + 1, ...`` of a ``total``-epoch schedule (default ``(0,
+    epochs)``: the whole schedule). With ``config.ema_decay``, the policy ends with the
+    moving average of its weights over this call's steps (``train_loss`` is the raw
+    weights' during training)."""
+    first, total_epochs = (0, epochs) if schedule is None else schedule
     policy.train()
     average = hook = None
     if config.ema_decay > 0:
@@ -295,7 +314,7 @@ def train_bc(
         hook = opt.register_step_post_hook(lambda *_: average.update_parameters(policy))
     try:
         for epoch in range(epochs):
-            lr = config.epoch_lr(epoch, epochs)
+            lr = config.epoch_lr(first + epoch, total_epochs)
             for group in opt.param_groups:
                 group["lr"] = lr
             total, count = 0.0, 0
@@ -315,6 +334,55 @@ def train_bc(
     if average is not None:
         policy.load_state_dict(average.module.state_dict())
     policy.eval()
+
+
+class BCFit(NamedTuple):
+    """What ``fit_bc`` returns: the trained ``policy``, its ``opt`` and batch ``rng`` (for
+    more epochs), the ``chosen`` initialisation and each one's ``restart_losses`` (training
+    loss in its last tried epoch; one entry when ``restarts`` is 1)."""
+
+    policy: MissionPolicy
+    opt: torch.optim.Optimizer
+    rng: np.random.Generator
+    chosen: int
+    restart_losses: list[float]
+
+
+def fit_bc(
+    make_policy: Callable[[], MissionPolicy],
+    data: Episodes,
+    config: MissionBCConfig,
+    *,
+    seed: int,
+    history: list[dict],
+    phase: str = "bc",
+) -> BCFit:
+    """``config.epochs`` epochs of ``train_bc`` from the best of ``config.restarts``
+    initialisations. Initialisation ``c`` seeds torch with ``seed`` (c = 0) or
+    ``SeedSequence([seed, c])``'s first word before ``make_policy()``, draws its batches
+    from ``np.random.default_rng([seed, 8])`` (c = 0) or ``[seed, 8, c]``, and steps an Adam
+    at ``config.lr``; with one, this is a single run from ``torch.manual_seed(seed)``. Each
+    trains the schedule's first ``config.restart_epochs`` epochs; the lowest last-epoch
+    ``train_loss`` (the first of equals) trains on. ``history`` gets the chosen run's epochs."""
+    tried = config.restart_epochs if config.restarts > 1 else config.epochs
+    runs, losses = [], []
+    for c in range(config.restarts):
+        torch.manual_seed(seed if c == 0 else int(np.random.SeedSequence([seed, c]).generate_state(1)[0]))
+        policy = make_policy()
+        opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
+        rng = np.random.default_rng([seed, 8] if c == 0 else [seed, 8, c])
+        own: list[dict] = []
+        train_bc(policy, data, config, epochs=tried, opt=opt, rng=rng, history=own, phase=phase,
+                 schedule=(0, config.epochs))  # fmt: skip
+        runs.append((policy, opt, rng, own))
+        losses.append(own[-1]["train_loss"])
+    chosen = int(np.argmin(losses))
+    policy, opt, rng, own = runs[chosen]
+    history.extend(own)
+    if tried < config.epochs:
+        train_bc(policy, data, config, epochs=config.epochs - tried, opt=opt, rng=rng, history=history,
+                 phase=phase, schedule=(tried, config.epochs))  # fmt: skip
+    return BCFit(policy, opt, rng, chosen, losses)
 
 
 class MissionEnvPolicy(EnvPolicy):

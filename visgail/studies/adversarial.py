@@ -114,7 +114,7 @@ class AdversarialBudget:
     """Layouts rolled out side by side."""
     n_steps: int = BASE.n_steps
     """Steps of each per iteration."""
-    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80, lr_schedule="cosine")
+    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80, lr_schedule="cosine", restarts=3, restart_epochs=8)
     """Training of the recurrent BC agent (``visgail.studies.recurrent_bc``, no adversary):
     passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
     08's). 80, not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
@@ -128,9 +128,33 @@ class AdversarialBudget:
     halfway down) and 100% and 1.029x at 80. Chosen on seed 1, so checked on seeds 5-9
     (continuous, not in the notebook): cosine 1.017, 1.020, 1.303 (99.6%), 1.250 (loss
     stuck at -0.36) and 1.002; constant 1.020, 1.393, 1.030, 1.009 and 1.062. Each misses
-    on some seeds (cosine 2 of seeds 0-9, constant 3), not on the same ones."""
+    on some seeds (cosine 2 of seeds 0-9, constant 3), not on the same ones.
+
+    The best of 3 initialisations after 8 epochs (``restarts``; 2026-12-23, an AMD EPYC):
+    the continuous loss starts on a plateau near 1.4 that an initialisation leaves after 2
+    to 9 epochs, or not within 16 (3 of 18 in a probe of seeds 0-5, 3 initialisations
+    each: seed 1's own never left it in 80 epochs on that CPU, 40.66x). With the restarts
+    every continuous seed 0-9 left it (9 of 10 at the target; seed 2 missed at 1.241 from
+    2 of its 500 layouts, both with Goal1 beside Goal0 on the bottom edge: with Goal1
+    anywhere else the same agent reaches Goal0 in 5-9 steps), hence
+    ``AdversarialBudget.recurrent_distractors``."""
+
+    recurrent_distractors: int = 7
+    """Copies of each demonstration with Goal1 redrawn that the recurrent BC agent also
+    trains on (``visgail.learn.augment.move_distractor``; an epoch shows one of the
+    ``1 + recurrent_distractors`` versions of each of its 800 images, drawn anew each
+    epoch, so an epoch costs the same). 0: the demonstrations and their symmetries only.
+    A trained agent can stall on a rare layout: continuous seed 2 (restarts, no copies)
+    headed for a bottom corner instead and stayed there, on both layouts where Goal1 sat beside
+    Goal0 on the bottom edge, 2 of 500, so 1.241x at 99.6%; 100 demonstrations hold few
+    such layouts. With 7 copies (2026-12-23, an AMD EPYC): see the README's notebook 07
+    section."""
 
     def __post_init__(self) -> None:
+        if isinstance(self.recurrent_distractors, bool) or not isinstance(self.recurrent_distractors, int) \
+                or self.recurrent_distractors < 0:  # fmt: skip
+            raise ValueError(f"AdversarialBudget.recurrent_distractors must be an integer >= 0, "
+                             f"got {self.recurrent_distractors!r}")  # fmt: skip
         for name in ("n_demos", "iterations", "eval_every", "n_eval_curve", "n_eval", "num_envs", "n_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
@@ -148,7 +172,8 @@ BUDGETS: dict[str, AdversarialBudget] = {
         bc=BCConfig(epochs=2, batch_size=64, lr=1e-3, lr_decay=1.0),
         num_envs=16,
         n_steps=128,
-        recurrent_bc=MissionBCConfig(epochs=1),
+        recurrent_bc=MissionBCConfig(epochs=1, restarts=2, restart_epochs=1),
+        recurrent_distractors=1,
     ),
     "paper": AdversarialBudget(iterations=490, eval_every=49),
 }

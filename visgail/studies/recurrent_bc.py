@@ -3,11 +3,14 @@
 The same 100 demonstrations ``run_adversarial`` sees (Game 1, fully random layouts,
 ``expert_dataset(1, n_demos, seed=seed)``), their images under the square's 8 symmetries
 (``visgail.learn.augment.mirror_augment(transpose=True)``: exact for the renderer, the
-moves and the mission; no new expert label), and notebook 08's agent
+moves and the mission; no new expert label), each also with Goal1 redrawn
+``recurrent_distractors`` times (``visgail.learn.augment.move_distractor``, exact in the same
+way; an epoch shows one of the versions of each image, drawn anew), and notebook 08's agent
 (``visgail.learn.mission_policy.MissionPolicy``, the ``"film"`` configuration (``NETWORK``): per-cell
 features, keypoint summaries and a 16-wide GRU over time steps; Game 1's mission is the
 same every episode, so what it adds over the keypoint policy is the memory) trained by
-``visgail.learn.mission_bc.train_bc`` on whole demonstrations. Nothing after the
+``visgail.learn.mission_bc.fit_bc`` on whole demonstrations (the best of
+``recurrent_bc.restarts`` initialisations by training loss). Nothing after the
 demonstrations asks the expert anything: ``expert_queries`` is 0.
 
 ``run_recurrent_bc(seed, action_type=..., budget=...)`` evaluates it as ``run_adversarial``
@@ -23,12 +26,11 @@ import time
 from typing import Any
 
 import numpy as np
-import torch
 
 from visgail.env.datasets import expert_dataset
-from visgail.learn.augment import mirror_augment
+from visgail.learn.augment import mirror_augment, move_distractor
 from visgail.learn.evaluate import expert_policy
-from visgail.learn.mission_bc import Episodes, MissionEnvPolicy, train_bc
+from visgail.learn.mission_bc import Episodes, MissionEnvPolicy, fit_bc
 from visgail.learn.mission_policy import MissionPolicy
 from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget, evaluate_layouts
 from visgail.studies.all_games import VARIANTS
@@ -55,23 +57,34 @@ def run_recurrent_bc(
     JSON-ready dict: ``seed``, ``action_type``, ``expert`` and ``final`` evaluations on the
     ``n_eval`` layouts (``mean``, ``std``, ``success_rate``, ``n``), ``ratio`` (final mean
     steps over the expert's), ``expert_queries`` (0), ``history`` (per epoch: ``epoch``,
-    ``train_loss``, ...), ``config`` (the network's) and ``bc`` (the training settings),
-    ``demonstrations`` (episodes trained on, the 8 images of each) and ``cpu_s``."""
+    ``train_loss``, ...; the chosen initialisation's), ``restarts`` (``chosen``: which of
+    ``recurrent_bc.restarts`` initialisations, ``losses``: each one's training loss after
+    ``restart_epochs``), ``config`` (the network's) and ``bc`` (the training settings),
+    ``demonstrations`` (episodes an epoch trains on: the 8 images of each),
+    ``distractor_versions`` (1 + ``recurrent_distractors``: the versions of each image an
+    epoch draws one of) and ``cpu_s``."""
     b = choose_budget(budget, BUDGETS)
     if action_type not in ACTION_TYPES:
         raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
     t0 = time.process_time()
-    torch.manual_seed(seed)
     demos = expert_dataset(
         1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
     )
-    policy = MissionPolicy(NETWORK, discrete=action_type == "discrete")
-    augmented = mirror_augment(demos, transpose=True)
-    data = Episodes.from_dataset(augmented, range(augmented.n_trajectories), policy)
+
+    def make_policy() -> MissionPolicy:
+        return MissionPolicy(NETWORK, discrete=action_type == "discrete")
+
+    versions = [demos]  # the demonstrations, then copies with Goal1 redrawn (one rng for all)
+    rng = np.random.default_rng([seed, 11])
+    versions += [move_distractor(demos, rng) for _ in range(b.recurrent_distractors)]
+    prepare = make_policy()
+    parts = [Episodes.from_dataset(a, range(a.n_trajectories), prepare)
+             for a in (mirror_augment(v, transpose=True) for v in versions)]  # fmt: skip
+    shown = len(parts[0])  # episodes an epoch shows: each symmetry of each demonstration once
+    data = parts[0] if len(parts) == 1 else Episodes.concat(parts, groups=np.tile(np.arange(shown), len(parts)))
     history: list[dict] = []
-    opt = torch.optim.Adam(policy.parameters(), lr=b.recurrent_bc.lr)
-    train_bc(policy, data, b.recurrent_bc, epochs=b.recurrent_bc.epochs, opt=opt,
-             rng=np.random.default_rng([seed, 8]), history=history, phase="bc")  # fmt: skip
+    fit = fit_bc(make_policy, data, b.recurrent_bc, seed=seed, history=history)
+    policy = fit.policy
     kw = dict(obs_type="image", action_type=action_type, seed=seed)
     final = evaluate_layouts(MissionEnvPolicy(policy, seed=seed), b.n_eval, **kw)
     expert = evaluate_layouts(expert_policy(seed=seed), b.n_eval, **kw)
@@ -83,8 +96,10 @@ def run_recurrent_bc(
             "final": final,
             "ratio": final["mean"] / expert["mean"],
             "expert_queries": 0,
-            "demonstrations": len(data),
+            "demonstrations": shown,
+            "distractor_versions": len(versions),
             "history": history,
+            "restarts": {"chosen": fit.chosen, "losses": fit.restart_losses},
             "config": dataclasses.asdict(NETWORK),
             "bc": dataclasses.asdict(b.recurrent_bc),
             "cpu_s": time.process_time() - t0,
