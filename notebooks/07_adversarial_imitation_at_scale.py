@@ -155,15 +155,16 @@ def row(run):
 # One iteration (2,048 policy steps) costs 0.3 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
 # records them). In the committed run (an AMD EPYC with AVX2, 2026-12-23) a 1,003,520-step run
-# from a BC start, its evaluations included, took 192-218 CPU-s with discrete moves and 237-262
-# with continuous ones, and the many-hot yardstick 726 CPU-s at 401,408 steps (its paper network
+# from a BC start, its evaluations included, took 206-214 CPU-s with discrete moves and 257-283
+# with continuous ones, and the many-hot yardstick 786 CPU-s at 401,408 steps (its paper network
 # is real arithmetic: a 3x3 convolution and a 3,200-wide layer, about 3.3 s an iteration). 1M
 # steps for all 18 runs and the recurrent BC agent take about 58 minutes on two cores of that
 # machine, over the 45 (`budget="paper"` runs it: the README reports that run). So
 # the 10 headline runs, on which the targets are measured, get the 1,003,520 steps (490
 # iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408. The
-# committed run took **2,548 s (42.5 minutes)**: headline 1,188 s, recurrent BC 614 s,
-# comparisons 734 s.
+# committed run took **2,935 s (48.9 minutes)**: headline 1,241 s, recurrent BC 836 s,
+# comparisons 846 s (the run before the recurrent BC agent's restarts and redrawn Goal1, on a
+# host 4-15% faster for the same runs: 2,548 s, with recurrent BC 614 s).
 #
 # What the headline curves show (committed run, seed means on 100 layouts): with discrete moves
 # they are flat from the first point (6.3-6.7 steps to the goal from 100,352 to 1,003,520
@@ -242,6 +243,9 @@ plt.show()
 # copies, seed 2 headed for a bottom corner and stayed there on the 2 of its 500 layouts where
 # Goal1 sat beside Goal0 on the bottom edge (1.241x at 99.6%); with Goal1 anywhere else the
 # same agent reached Goal0 in 5-9 steps. The copies show the agent many more places of Goal1.
+# With both, continuous seeds 0-9 end at 1.005-1.049x the expert's steps and 100% success.
+# In the committed run: 1.000-1.001x (discrete) and 1.005-1.032x (continuous), 100% success on
+# every seed, so target 1 is met in both action types.
 
 # %%
 recurrent_runs = sweep(
