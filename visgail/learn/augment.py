@@ -182,7 +182,7 @@ def move_distractor(dataset: ExpertDataset, rng: np.random.Generator) -> ExpertD
     under the agent's disc, which is drawn on top). Actions, positions and missions stay.
 
     Exact for our renderer: a frame equals the moved layout's frame rendered afresh (checked
-    in ``tests/test_augment.py``)."""
+    in ``tests/test_move_distractor.py``)."""
     game = dataset.meta.game
     if game not in DISTRACTORS:
         raise ValueError(f"game {game} has no distractor: move_distractor takes only games {list(DISTRACTORS)}")
