@@ -232,7 +232,7 @@ plt.show()
 # epoch shows one version of each of the 800, drawn anew), for `B.recurrent_bc.epochs` epochs,
 # the learning rate annealed on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`),
 # from the best of `B.recurrent_bc.restarts` initialisations by training loss after
-# `B.recurrent_bc.restart_epochs` epochs (`visgail.learn.mission_bc.fit_bc`)
+# `B.recurrent_bc.restart_epochs` epochs (`visgail.learn.bc_restarts.fit_bc`)
 # (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
 # demonstrations; evaluated on the same 500 layouts per seed as the runs above.
 #

@@ -10,6 +10,7 @@ from gymnasium.utils import seeding
 from visgail.env.datasets import expert_dataset
 from visgail.env.games import CORNERS, GAME_CLASSES, get_game
 from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
+from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
 from visgail.learn.mission_bc import (
     Episodes,
@@ -17,7 +18,6 @@ from visgail.learn.mission_bc import (
     MissionEnvPolicy,
     dagger_episodes,
     episode_loss,
-    fit_bc,
     train_bc,
 )
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig

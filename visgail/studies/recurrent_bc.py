@@ -9,7 +9,7 @@ way; an epoch shows one of the versions of each image, drawn anew), and notebook
 (``visgail.learn.mission_policy.MissionPolicy``, the ``"film"`` configuration (``NETWORK``): per-cell
 features, keypoint summaries and a 16-wide GRU over time steps; Game 1's mission is the
 same every episode, so what it adds over the keypoint policy is the memory) trained by
-``visgail.learn.mission_bc.fit_bc`` on whole demonstrations (the best of
+``visgail.learn.bc_restarts.fit_bc`` on whole demonstrations (the best of
 ``recurrent_bc.restarts`` initialisations by training loss). Nothing after the
 demonstrations asks the expert anything: ``expert_queries`` is 0.
 
@@ -29,8 +29,9 @@ import numpy as np
 
 from visgail.env.datasets import expert_dataset
 from visgail.learn.augment import mirror_augment, move_distractor
+from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.evaluate import expert_policy
-from visgail.learn.mission_bc import Episodes, MissionEnvPolicy, fit_bc
+from visgail.learn.mission_bc import Episodes, MissionEnvPolicy
 from visgail.learn.mission_policy import MissionPolicy
 from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget, evaluate_layouts
 from visgail.studies.all_games import VARIANTS
