@@ -110,12 +110,17 @@ CONTEXT = {"budget": dataclasses.asdict(B), "headline": dataclasses.asdict(H)}
 
 def job(variant, s, action_type="discrete", start="bc", optimizer="ppo", obs="image", budget_name=None):
     # one run_adversarial call (at the notebook's study budget unless budget_name says
-    # otherwise), its checkpoint folder under this notebook's runs/
+    # otherwise), its checkpoint folder under this notebook's runs/, and one folder of BC
+    # starts for all runs (the comparisons load seed 0's from the headline run's)
     name = f"{variant}_{action_type}_{start}_{optimizer}_{obs}"
     args = dict(variant=variant, seed=s, action_type=action_type, start=start, optimizer=optimizer, obs=obs)
     args["budget"] = budget_name or study
     key = job_key(run_adversarial, args, CONTEXT)
-    return args | {"run_dir": str(run_root / "runs" / study / name / f"seed{s}-{key[-12:]}")}
+    folders = {
+        "run_dir": run_root / "runs" / study / name / f"seed{s}-{key[-12:]}",
+        "bc_dir": run_root / "runs" / study / "bc_starts",
+    }
+    return args | {k: str(v) for k, v in folders.items()}
 
 
 def sweep(section, jobs, fn=run_adversarial):

@@ -62,6 +62,7 @@ def test_encode_shapes_chunks_and_mode():
     assert enc.training, "encode must restore the encoder's training mode"
     hot = np.random.default_rng(1).integers(0, 2, size=(5, 10, 10, 3), dtype=np.uint8)
     assert encode(ManyHotEncoder(3, layers=2), hot).shape == (5, 3200)
+    np.testing.assert_array_equal(encode(ManyHotEncoder(3, layers=0), hot), hot.reshape(5, 300))  # the grid, flat
     np.testing.assert_array_equal(encode(FlatEncoder(4), np.eye(4, dtype=np.float32)), np.eye(4))
     with pytest.raises(ValueError, match="empty"):
         encode(enc, obs[:0])
@@ -226,3 +227,11 @@ def test_plots_return_axes_and_write_nothing(tmp_path, monkeypatch):
     plt.close("all")
     assert dict(matplotlib.rcParams) == rc, "plots must not change global rcParams"
     assert list(tmp_path.iterdir()) == [], "plot functions must not write files"
+
+
+def test_many_hot_encoder_layers_are_checked():
+    assert [ManyHotEncoder(3, layers=n).out_dim for n in (0, 1, 2)] == [300, 3200, 3200]
+    assert list(ManyHotEncoder(3, layers=0).parameters()) == []  # no filters: an MLP through the heads
+    for bad in (3, -1):
+        with pytest.raises(ValueError, match="ManyHotEncoder layers must be 0, 1 or 2"):
+            ManyHotEncoder(3, layers=bad)

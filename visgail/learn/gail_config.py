@@ -56,7 +56,8 @@ class GAILConfig:
     action_type: str = "continuous"
     """``"continuous"`` or ``"discrete"`` (Section 3.4)."""
     manyhot_layers: int = 1
-    """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1."""
+    """Many-hot encoder: 1 (1x1 filters) or 2 (1x1 then 3x3), Section 4.1; 0 flattens the
+    grid (no filters: an MLP on the many-hot world, beyond the paper)."""
     encoder: str = "paper"
     """``"paper"`` (Section 3.2's CNN, or the many-hot encoder) or ``"keypoints"``
     (``visgail.learn.keypoints.CellKeypointEncoder``, images only; beyond the paper), for

@@ -6,7 +6,9 @@ Encoders map raw observations to the state representation:
   normalisation) -> Conv(32, 5, pad 0, stride 2) - LeakyReLU - Conv(64, 3, 0, 2) -
   LeakyReLU - Flatten -> ``(B, 9216)`` (25x25x32 then 12x12x64).
 - ``ManyHotEncoder``: ``(B, 10, 10, O)`` uint8 -> 32 1x1 filters - LeakyReLU - Flatten
-  (``layers=1``, 3200 features) or 1x1 then 32 3x3 filters (``layers=2``, padding 1).
+  (``layers=1``, 3200 features) or 1x1 then 32 3x3 filters (``layers=2``, padding 1);
+  ``layers=0`` (beyond the paper) only flattens the grid (``100 * O`` features), so the
+  heads make a plain MLP on the many-hot world.
 
 Heads on top of the representation:
 
@@ -93,12 +95,19 @@ class ImageEncoder(nn.Module):
 
 
 class ManyHotEncoder(nn.Module):
-    """``(B, 10, 10, O)`` many-hot states -> ``(B, 32 * 100)`` features."""
+    """``(B, 10, 10, O)`` many-hot states -> ``(B, 32 * 100)`` features (``layers`` 1 or 2:
+    Section 4.1's filters), or ``(B, 100 * O)``, the grid flattened in (row, column, object)
+    order (``layers=0``: no filters, so a ``trunk`` on top is a plain MLP)."""
 
     def __init__(self, channels: int, layers: int = 1, filters: int = 32) -> None:
         super().__init__()
-        if layers not in (1, 2):
-            raise ValueError(f"ManyHotEncoder layers must be 1 or 2, got {layers!r}")
+        if layers not in (0, 1, 2):
+            raise ValueError(f"ManyHotEncoder layers must be 0, 1 or 2, got {layers!r}")
+        self.layers = layers
+        if layers == 0:
+            self.conv = nn.Flatten()
+            self.out_dim = channels * GRID_SIZE * GRID_SIZE
+            return
         mods: list[nn.Module] = [nn.Conv2d(channels, filters, 1), nn.LeakyReLU()]
         if layers == 2:
             mods += [nn.Conv2d(filters, filters, 3, padding=1), nn.LeakyReLU()]
@@ -106,6 +115,8 @@ class ManyHotEncoder(nn.Module):
         self.out_dim = filters * GRID_SIZE * GRID_SIZE
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.layers == 0:
+            return self.conv(obs.float())
         return self.conv(obs.float().permute(0, 3, 1, 2))
 
 

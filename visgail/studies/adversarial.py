@@ -37,7 +37,7 @@ from visgail.env.datasets import expert_dataset
 from visgail.env.expert import heading_actions
 from visgail.learn.adversarial import GANConfig, discriminator_reward
 from visgail.learn.augment import dihedral_augment
-from visgail.learn.bc import BCConfig, train_bc
+from visgail.learn.bc import BCConfig
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy, torch_policy
 from visgail.learn.gail import GAILConfig, train_gail
 from visgail.learn.gail_config import GAILModels, build_policy
@@ -45,6 +45,7 @@ from visgail.learn.mission_bc import MissionBCConfig
 from visgail.learn.nets import prepare_observations
 from visgail.learn.ppo import PPOConfig
 from visgail.studies.action_field import layout_with_agent_everywhere
+from visgail.studies.bc_cache import cached_train_bc
 from visgail.studies.results import choose_budget, jsonable
 from visgail.studies.target_agent import TARGET_BUDGETS
 
@@ -66,11 +67,15 @@ OPTIMIZERS: tuple[str, ...] = ("ppo", "trpo")
 ACTION_TYPES: tuple[str, ...] = ("discrete", "continuous")
 OBS_TYPES: dict[str, dict[str, Any]] = {
     "image": {"obs_type": "image", "encoder": "keypoints"},
-    "manyhot": {"obs_type": "manyhot", "encoder": "paper", "manyhot_layers": 2},
+    "manyhot": {"obs_type": "manyhot", "encoder": "paper", "manyhot_layers": 0},
 }
 """Inputs: the frame through the cell-keypoint encoder (the main setting), or the many-hot
-world through the paper's many-hot network (notebook 02's, two layers): the yardstick of
-the standard-library setting, a learner that is told where everything is."""
+world flattened into the heads' fully connected layers (``manyhot_layers=0``: an MLP on
+the 300 many-hot inputs, as issue 9 asks): the yardstick of the standard-library setting,
+a learner that is told where everything is. Until 2026-12-23 the yardstick was notebook
+02's two-layer many-hot network (1x1 then 3x3 filters and a 3,200-wide layer): 786 CPU-s
+for 401,408 steps on an AMD EPYC core against 82 for the MLP, 1.013x against 1.082x the
+expert's steps, both at 100% success (seed 0, discrete)."""
 
 BASE = GAILConfig(
     encoder="keypoints",
@@ -206,11 +211,14 @@ def adversarial_config(
     )
 
 
-def bc_start(demos, config: GAILConfig, budget: AdversarialBudget, seed: int) -> torch.nn.Module:
-    """The BC start: ``config``'s policy trained on ``demos`` and their 8 mirror images."""
+def bc_start(
+    demos, config: GAILConfig, budget: AdversarialBudget, seed: int, *, cache_dir: str | Path | None = None
+) -> torch.nn.Module:
+    """The BC start: ``config``'s policy trained on ``demos`` and their 8 mirror images
+    (kept in, or loaded from, ``cache_dir``: ``visgail.studies.bc_cache``)."""
     torch.manual_seed(seed)
     policy = build_policy(config, demos.observations.shape[1:])
-    train_bc(policy, dihedral_augment(demos), budget.bc, seed=seed, progress=False)
+    cached_train_bc(policy, dihedral_augment(demos), budget.bc, seed=seed, cache_dir=cache_dir)
     return policy
 
 
@@ -250,12 +258,16 @@ def run_adversarial(
     obs: str = "image",
     run_dir: str | Path | None = None,
     data_dir: str | None = None,
+    bc_dir: str | Path | None = None,
 ) -> dict[str, Any]:
     """Train one variant for one seed and measure its budget curve (module docstring).
 
     Every setting is checked before any work starts (``ValueError`` naming it). ``run_dir``
     keeps the run's checkpoint and its curve so far (``curve.json``), so an interrupted call
-    resumes where it stopped (default: a temporary folder, removed after). Returns a JSON-
+    resumes where it stopped (default: a temporary folder, removed after). ``bc_dir`` keeps
+    BC starts for other runs that start from the same one (``bc_start``; default: none
+    kept); a run that finds its BC start there loads it, the same weights bit for bit.
+    Returns a JSON-
     ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``, ``obs``
     (``OBS_TYPES``: the frame through the keypoint encoder, or the many-hot world); ``expert``
     and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts
@@ -273,7 +285,7 @@ def run_adversarial(
     demos = expert_dataset(
         1, b.n_demos, obs_type=config.obs_type, action_type=action_type, seed=seed, directory=data_dir, progress=False
     )
-    bc_policy = bc_start(demos, config, b, seed) if start == "bc" else None
+    bc_policy = bc_start(demos, config, b, seed, cache_dir=bc_dir) if start == "bc" else None
     init = None if bc_policy is None else bc_policy.state_dict()
     out: dict[str, Any] = {
         "variant": variant, "seed": seed, "action_type": action_type, "start": start, "optimizer": optimizer,
