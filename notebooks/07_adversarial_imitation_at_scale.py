@@ -359,7 +359,7 @@ plt.show()
 # by both the discriminator's loss and the policy's.
 
 # %%
-COMPARISONS = {  # the longest run first, so that the two workers finish together
+COMPARISONS = {
     "log D, many-hot MLP": job("log_d", seed, obs="manyhot"),
     "InfoGAIL reward (WGAN, 2 + 0.1 f)": job("infogail", seed),
     "-log(1 - D)": job("neg_log_1m_d", seed),
@@ -369,7 +369,11 @@ COMPARISONS = {  # the longest run first, so that the two workers finish togethe
     "log D from scratch": job("log_d", seed, start="scratch"),
     "log D, TRPO": job("log_d", seed, optimizer="trpo"),
 }
-comparison_runs = dict(zip(COMPARISONS, sweep("comparisons", list(COMPARISONS.values()))))
+# submitted longest first (CPU-s of the committed run), so that the two workers finish together
+LONGEST_FIRST = ["log D, TRPO", "AIRL", "InfoGAIL reward (WGAN, 2 + 0.1 f)", "log D, shared encoder (Fig. 2)"]
+LONGEST_FIRST += [k for k in COMPARISONS if k not in LONGEST_FIRST]
+finished = dict(zip(LONGEST_FIRST, sweep("comparisons", [COMPARISONS[k] for k in LONGEST_FIRST])))
+comparison_runs = {k: finished[k] for k in COMPARISONS}
 comparison_runs = {
     "log D (headline, seed 0)": next(r for r in headline_runs if r["action_type"] == "discrete" and r["seed"] == seed)
 } | comparison_runs
