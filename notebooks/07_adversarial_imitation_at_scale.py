@@ -234,12 +234,12 @@ plt.show()
 # symmetries (800 episodes), each also in `B.recurrent_distractors` copies with Goal1 redrawn
 # (`visgail.learn.augment.move_distractor`: Goal1 neither blocks nor ends an episode and the
 # expert ignores it, so a copy is as likely a layout as the original, with the same moves; an
-# epoch shows one version of each of the 800, drawn anew), for `B.recurrent_bc.epochs` epochs,
-# the learning rate annealed on a cosine from 1e-3 towards 0 (`B.recurrent_bc.lr_schedule`),
-# from the best of `B.recurrent_bc.restarts` initialisations by training loss after
-# `B.recurrent_bc.restart_epochs` epochs (`visgail.learn.bc_restarts.fit_bc`)
-# (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert query after the
-# demonstrations; evaluated on the same 500 layouts per seed as the runs above.
+# epoch shows one version of each of the 800, drawn anew), the learning rate annealed on a
+# cosine from 1e-3 towards 0: with continuous moves for 80 epochs from the best of 3
+# initialisations by training loss after 8 epochs (`B.recurrent_bc`,
+# `visgail.learn.bc_restarts.fit_bc`), with discrete moves for 20 epochs from one
+# (`B.recurrent_bc_discrete`) (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert
+# query after the demonstrations; evaluated on the same 500 layouts per seed as the runs above.
 #
 # Why each piece (measured outside this notebook, continuous seeds 0-9, README): the continuous
 # loss starts on a plateau near 1.4 (the mean move, not the goal's direction) that an
@@ -249,13 +249,16 @@ plt.show()
 # Goal1 sat beside Goal0 on the bottom edge (1.241x at 99.6%); with Goal1 anywhere else the
 # same agent reached Goal0 in 5-9 steps. The copies show the agent many more places of Goal1.
 # With both, continuous seeds 0-9 end at 1.005-1.049x the expert's steps and 100% success.
+# The discrete loss has no plateau, and 20 epochs from one initialisation gave seeds 0-9
+# 1.0006-1.0058x at 100% (48-65 CPU-s a run, against 160-174 with the continuous recipe).
 # In the committed run: 1.000-1.001x (discrete) and 1.005-1.032x (continuous), 100% success on
 # every seed, so target 1 is met in both action types.
 
 # %%
-recurrent_runs = sweep(
-    "recurrent_bc", [dict(seed=s, action_type=a, budget=study) for a in ACTION_TYPES for s in SEEDS], run_recurrent_bc
-)
+# continuous runs first (the longer ones), so that the two workers finish together; shown in order
+recurrent_jobs = [dict(seed=s, action_type=a, budget=study) for a in reversed(ACTION_TYPES) for s in SEEDS]
+finished = sweep("recurrent_bc", recurrent_jobs, run_recurrent_bc)
+recurrent_runs = sorted(finished, key=lambda r: (ACTION_TYPES.index(r["action_type"]), r["seed"]))
 recurrent_rows = [
     {
         "action_type": r["action_type"],
@@ -272,11 +275,16 @@ recurrent_rows = [
     }
     for r in recurrent_runs
 ]
-print(
-    f"recurrent BC: {B.recurrent_bc.epochs} epochs ({B.recurrent_bc.lr_schedule} learning rate)"
-    f" over {recurrent_runs[0]['demonstrations']} episodes, the best of {B.recurrent_bc.restarts}"
-    f" initialisations by training loss after {B.recurrent_bc.restart_epochs} epochs"
-)
+RECURRENT_TRAINING = {
+    a: {k: getattr(B.recurrent_training(a), k) for k in ("epochs", "lr_schedule", "restarts", "restart_epochs")}
+    for a in ACTION_TYPES
+}
+for a, t in RECURRENT_TRAINING.items():
+    best = f", the best of {t['restarts']} initialisations by training loss after {t['restart_epochs']} epochs"
+    print(
+        f"recurrent BC, {a}: {t['epochs']} epochs ({t['lr_schedule']} learning rate) over "
+        f"{recurrent_runs[0]['demonstrations']} episodes{best if t['restarts'] > 1 else ''}"
+    )
 print(pd.DataFrame(recurrent_rows).round(3).to_string(index=False))
 
 # %% [markdown]
@@ -523,10 +531,7 @@ results = {
     "beats_bc_start": beats,
     "recurrent_bc": {
         "rows": recurrent_rows,
-        "epochs": B.recurrent_bc.epochs,
-        "lr_schedule": B.recurrent_bc.lr_schedule,
-        "restarts": B.recurrent_bc.restarts,
-        "restart_epochs": B.recurrent_bc.restart_epochs,
+        "training": RECURRENT_TRAINING,
         "distractor_copies": B.recurrent_distractors,
         "agent": RECURRENT,
     },

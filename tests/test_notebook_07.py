@@ -54,9 +54,13 @@ def test_results_hold_the_targets_in_the_issue_shape(run07):
     assert all(r["expert_queries"] == 0 for r in rows)
     recurrent = res["recurrent_bc"]
     assert {(r["action_type"], r["seed"]) for r in recurrent["rows"]} == {(a, s) for a in ACTION_TYPES for s in (0, 1)}
-    assert all(r["expert_queries"] == 0 and r["ratio"] > 0 for r in recurrent["rows"]) and recurrent["epochs"] == 1
-    assert recurrent["restarts"] == 2 and all(  # the quick budget tries 2 initialisations, keeps the lower loss
-        len(r["init_losses"]) == 2 and r["init_losses"][r["init"]] == min(r["init_losses"]) for r in recurrent["rows"]
+    assert all(r["expert_queries"] == 0 and r["ratio"] > 0 for r in recurrent["rows"])
+    training = recurrent["training"]  # quick: 1 epoch; continuous tries 2 initialisations, discrete 1
+    assert {a: (t["epochs"], t["restarts"]) for a, t in training.items()} == {"discrete": (1, 1), "continuous": (1, 2)}
+    assert all(  # the best initialisation by training loss goes on
+        len(r["init_losses"]) == training[r["action_type"]]["restarts"]
+        and r["init_losses"][r["init"]] == min(r["init_losses"])
+        for r in recurrent["rows"]
     )
     for a in ACTION_TYPES:  # the target is the candidate with the lowest mean ratio
         candidates = {

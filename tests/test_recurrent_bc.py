@@ -20,11 +20,11 @@ SMALL = replace(
     BUDGETS["quick"],
     n_demos=30,
     n_eval=40,
-    recurrent_bc=MissionBCConfig(epochs=20, batch_episodes=1),
+    recurrent_bc_discrete=MissionBCConfig(epochs=20, batch_episodes=1),
     recurrent_distractors=0,
 )
 """30 demonstrations (240 episodes with their images), 20 epochs of one episode a step
-(4,800 Adam steps, about 45 s on one core). The full budget's 100 demonstrations and 80
+(4,800 Adam steps, about 45 s on one core). The full budget's 100 demonstrations and 20
 epochs are notebook 07's. The loss first sits near ln 4 = 1.39 and then near 1.05 for a
 seed-dependent number of steps: measured on a Xeon with AMX (2026-12-17), 8 epochs left
 seeds 0 and 1 on that plateau (160 and 123 steps against the random policy's 166), 16
@@ -79,3 +79,13 @@ def test_bad_settings_are_refused_before_any_work(kwargs, match, tmp_path):
     with pytest.raises(ValueError, match=match):
         run_recurrent_bc(0, data_dir=str(tmp_path), **{"budget": "quick"} | kwargs)
     assert list(tmp_path.iterdir()) == []  # no demonstrations were generated
+
+
+def test_each_action_type_trains_with_its_own_settings():
+    full = BUDGETS["full"]
+    assert full.recurrent_training("discrete") == full.recurrent_bc_discrete
+    assert full.recurrent_training("continuous") == full.recurrent_bc
+    assert (full.recurrent_bc_discrete.epochs, full.recurrent_bc_discrete.restarts) == (20, 1)  # no plateau to leave
+    assert (full.recurrent_bc.epochs, full.recurrent_bc.restarts) == (80, 3)
+    with pytest.raises(ValueError, match="unknown action_type 'joystick'"):
+        full.recurrent_training("joystick")

@@ -23,10 +23,11 @@ def section_07(rep: Report, res: dict) -> None:
     rep.figure("07_budget_curves.png", f"Success and steps against policy env-steps, {len(seeds)} seeds")
     rep.add("", "| Action type | Agent | Ratio to the expert | Success | Seeds at target |", "|---|---|---|---|---|")
     recurrent = res["recurrent_bc"]
-    agent = f"{recurrent['agent']}, {recurrent['epochs']} epochs, {recurrent['lr_schedule']} learning rate"
-    if recurrent.get("restarts", 1) > 1:  # results written before 2026-12-23 have neither field
-        agent += f", best of {recurrent['restarts']} initialisations"
     for a in ("discrete", "continuous"):
+        t = recurrent["training"][a] if "training" in recurrent else recurrent  # one setting before 2026-12-23
+        agent = f"{recurrent['agent']}, {t['epochs']} epochs, {t['lr_schedule']} learning rate"
+        if t.get("restarts", 1) > 1:  # results written before 2026-12-23 have no restarts
+            agent += f", best of {t['restarts']} initialisations"
         rows = [r for r in res["headline"]["rows"] if r["action_type"] == a]
         mine = [r for r in recurrent["rows"] if r["action_type"] == a]
         for name, group, rk, sk in (

@@ -120,7 +120,8 @@ class AdversarialBudget:
     n_steps: int = BASE.n_steps
     """Steps of each per iteration."""
     recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80, lr_schedule="cosine", restarts=3, restart_epochs=8)
-    """Training of the recurrent BC agent (``visgail.studies.recurrent_bc``, no adversary):
+    """Training of the recurrent BC agent with continuous moves (``visgail.studies.recurrent_bc``, no adversary;
+    ``recurrent_bc_discrete`` for discrete ones):
     passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
     08's). 80, not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
     ``EVAL_SEED``) gave continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
@@ -144,6 +145,14 @@ class AdversarialBudget:
     anywhere else the same agent reaches Goal0 in 5-9 steps), hence
     ``AdversarialBudget.recurrent_distractors``."""
 
+    recurrent_bc_discrete: MissionBCConfig = MissionBCConfig(epochs=20, lr_schedule="cosine")
+    """The same with discrete moves: 20 epochs, one initialisation. The discrete loss shows no
+    plateau (3 initialisations after 8 epochs: 0.26-0.40 on seeds 0-4, against 1.4 on the
+    continuous plateau), and with 80 epochs and 3 initialisations the committed run of
+    2026-12-23 took 160-174 CPU-s a run for 1.000-1.001x. 20 epochs from one initialisation
+    (2026-12-23, an AMD EPYC core, Goal1 redrawn as in the notebook): seeds 0-9 at 1.0006-1.0058x,
+    100% success, 48-65 CPU-s a run."""
+
     recurrent_distractors: int = 7
     """Copies of each demonstration with Goal1 redrawn that the recurrent BC agent also
     trains on (``visgail.learn.augment.move_distractor``; an epoch shows one of the
@@ -154,6 +163,12 @@ class AdversarialBudget:
     Goal0 on the bottom edge, 2 of 500, so 1.241x at 99.6%; 100 demonstrations hold few
     such layouts. With 7 copies (2026-12-23, an AMD EPYC): see the README's notebook 07
     section."""
+
+    def recurrent_training(self, action_type: str) -> MissionBCConfig:
+        """``recurrent_bc_discrete`` for ``"discrete"``, ``recurrent_bc`` for ``"continuous"``."""
+        if action_type not in ACTION_TYPES:
+            raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
+        return self.recurrent_bc_discrete if action_type == "discrete" else self.recurrent_bc
 
     def __post_init__(self) -> None:
         if isinstance(self.recurrent_distractors, bool) or not isinstance(self.recurrent_distractors, int) \
@@ -178,6 +193,7 @@ BUDGETS: dict[str, AdversarialBudget] = {
         num_envs=16,
         n_steps=128,
         recurrent_bc=MissionBCConfig(epochs=1, restarts=2, restart_epochs=1),
+        recurrent_bc_discrete=MissionBCConfig(epochs=1),
         recurrent_distractors=1,
     ),
     "paper": AdversarialBudget(iterations=490, eval_every=49),

@@ -10,7 +10,7 @@ way; an epoch shows one of the versions of each image, drawn anew), and notebook
 features, keypoint summaries and a 16-wide GRU over time steps; Game 1's mission is the
 same every episode, so what it adds over the keypoint policy is the memory) trained by
 ``visgail.learn.bc_restarts.fit_bc`` on whole demonstrations (the best of
-``recurrent_bc.restarts`` initialisations by training loss). Nothing after the
+``restarts`` initialisations by training loss, ``AdversarialBudget.recurrent_training``). Nothing after the
 demonstrations asks the expert anything: ``expert_queries`` is 0.
 
 ``run_recurrent_bc(seed, action_type=..., budget=...)`` evaluates it as ``run_adversarial``
@@ -54,12 +54,13 @@ def run_recurrent_bc(
     """Train the recurrent agent on ``seed``'s demonstrations and evaluate it (module docstring).
 
     ``budget`` (a ``visgail.studies.adversarial.BUDGETS`` name or an ``AdversarialBudget``)
-    gives ``n_demos``, ``n_eval`` and the training settings ``recurrent_bc``. Returns a
+    gives ``n_demos``, ``n_eval`` and the training settings (``recurrent_training(action_type)``:
+    ``recurrent_bc`` or ``recurrent_bc_discrete``). Returns a
     JSON-ready dict: ``seed``, ``action_type``, ``expert`` and ``final`` evaluations on the
     ``n_eval`` layouts (``mean``, ``std``, ``success_rate``, ``n``), ``ratio`` (final mean
     steps over the expert's), ``expert_queries`` (0), ``history`` (per epoch: ``epoch``,
     ``train_loss``, ...; the chosen initialisation's), ``restarts`` (``chosen``: which of
-    ``recurrent_bc.restarts`` initialisations, ``losses``: each one's training loss after
+    the training's ``restarts`` initialisations, ``losses``: each one's training loss after
     ``restart_epochs``), ``config`` (the network's) and ``bc`` (the training settings),
     ``demonstrations`` (episodes an epoch trains on: the 8 images of each),
     ``distractor_versions`` (1 + ``recurrent_distractors``: the versions of each image an
@@ -84,7 +85,8 @@ def run_recurrent_bc(
     shown = len(parts[0])  # episodes an epoch shows: each symmetry of each demonstration once
     data = parts[0] if len(parts) == 1 else Episodes.concat(parts, groups=np.tile(np.arange(shown), len(parts)))
     history: list[dict] = []
-    fit = fit_bc(make_policy, data, b.recurrent_bc, seed=seed, history=history)
+    training = b.recurrent_training(action_type)
+    fit = fit_bc(make_policy, data, training, seed=seed, history=history)
     policy = fit.policy
     kw = dict(obs_type="image", action_type=action_type, seed=seed)
     final = evaluate_layouts(MissionEnvPolicy(policy, seed=seed), b.n_eval, **kw)
@@ -102,7 +104,7 @@ def run_recurrent_bc(
             "history": history,
             "restarts": {"chosen": fit.chosen, "losses": fit.restart_losses},
             "config": dataclasses.asdict(NETWORK),
-            "bc": dataclasses.asdict(b.recurrent_bc),
+            "bc": dataclasses.asdict(training),
             "cpu_s": time.process_time() - t0,
         }
     )
