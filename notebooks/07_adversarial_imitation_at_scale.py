@@ -160,16 +160,19 @@ def row(run):
 # One iteration (2,048 policy steps) costs 0.3 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
 # records them). In the committed run (an AMD EPYC with AVX2, 2026-12-23) a 1,003,520-step run
-# from a BC start, its evaluations included, took 206-214 CPU-s with discrete moves and 257-283
-# with continuous ones, and the many-hot yardstick 786 CPU-s at 401,408 steps (its paper network
-# is real arithmetic: a 3x3 convolution and a 3,200-wide layer, about 3.3 s an iteration). 1M
-# steps for all 18 runs and the recurrent BC agent take about 58 minutes on two cores of that
-# machine, over the issue's 45 (`budget="paper"` runs it: the README reports that run). So
+# from a BC start, its evaluations included, took 294-332 CPU-s with discrete moves and 323-361
+# with continuous ones (206-214 and 257-283 on the same day's earlier host, bit for bit the same
+# runs), and the many-hot yardstick, an MLP on the 10x10x3 world, 80 CPU-s at 401,408 steps. 1M
+# steps for all 18 runs and the recurrent BC agent took about 58 minutes on two cores of an
+# earlier host, over the issue's 45 (`budget="paper"` runs it: the README reports that run). So
 # the 10 headline runs, on which the targets are measured, get the issue's 1,003,520 steps (490
 # iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408. The
-# committed run took **2,935 s (48.9 minutes)**: headline 1,241 s, recurrent BC 836 s,
-# comparisons 846 s (the run before the recurrent BC agent's restarts and redrawn Goal1, on a
-# host 4-15% faster for the same runs: 2,548 s, with recurrent BC 614 s).
+# comparisons from a BC start load seed 0's from the headline run (`bc_dir`,
+# `visgail.studies.bc_cache`: the same weights, bit for bit). The committed run took **2,826 s
+# (47.1 minutes)**, over the issue's 45: headline 1,664 s, recurrent BC 611 s, comparisons 534 s,
+# on a host that ran the unchanged headline runs at 1.35x their CPU-s of the run before (2,935
+# s, with headline 1,241 s, the two-layer many-hot network at 786 CPU-s and the discrete
+# recurrent BC agent at 80 epochs and 3 initialisations).
 #
 # What the headline curves show (committed run, seed means on 100 layouts): with discrete moves
 # they are flat from the first point (6.3-6.7 steps to the goal from 100,352 to 1,003,520
@@ -364,7 +367,10 @@ plt.show()
 #
 # One seed each (seed 0), discrete moves, 401,408 steps each. The `log D` curve is the
 # headline's seed 0, 1,003,520 steps long (its table row is at that budget, the others at 401,408). `log_d+shared` is the paper's architecture (Fig. 2): one encoder, trained
-# by both the discriminator's loss and the policy's.
+# by both the discriminator's loss and the policy's. The many-hot yardstick is an MLP on the
+# flattened 10x10x3 world (`ManyHotEncoder(layers=0)`), the setting of the standard imitation
+# libraries: in the committed run GAIL lifts its BC start from 89.0% success and 6.38x the
+# expert's steps to 100% and 1.082x, where the keypoint learners' BC start is already at 100%.
 
 # %%
 COMPARISONS = {
