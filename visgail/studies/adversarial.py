@@ -283,8 +283,7 @@ def run_adversarial(
     resumes where it stopped (default: a temporary folder, removed after). ``bc_dir`` keeps
     BC starts for other runs that start from the same one (``bc_start``; default: none
     kept); a run that finds its BC start there loads it, the same weights bit for bit.
-    Returns a JSON-
-    ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``, ``obs``
+    Returns a JSON-ready dict: ``variant``, ``seed``, ``action_type``, ``start``, ``optimizer``, ``obs``
     (``OBS_TYPES``: the frame through the keypoint encoder, or the many-hot world); ``expert``
     and ``bc_start`` (``None`` from scratch) evaluations on the ``n_eval`` layouts
     (``mean``, ``std``, ``success_rate``, ``n``), ``curve`` (per point: ``iteration``,

@@ -33,7 +33,7 @@ from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.evaluate import expert_policy
 from visgail.learn.mission_bc import Episodes, MissionEnvPolicy
 from visgail.learn.mission_policy import MissionPolicy
-from visgail.studies.adversarial import ACTION_TYPES, BUDGETS, AdversarialBudget, evaluate_layouts
+from visgail.studies.adversarial import BUDGETS, AdversarialBudget, evaluate_layouts
 from visgail.studies.all_games import VARIANTS
 from visgail.studies.results import choose_budget, jsonable
 
@@ -66,8 +66,7 @@ def run_recurrent_bc(
     ``distractor_versions`` (1 + ``recurrent_distractors``: the versions of each image an
     epoch draws one of) and ``cpu_s``."""
     b = choose_budget(budget, BUDGETS)
-    if action_type not in ACTION_TYPES:
-        raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
+    training = b.recurrent_training(action_type)  # checks action_type before any work
     t0 = time.process_time()
     demos = expert_dataset(
         1, b.n_demos, obs_type="image", action_type=action_type, seed=seed, directory=data_dir, progress=False
@@ -85,7 +84,6 @@ def run_recurrent_bc(
     shown = len(parts[0])  # episodes an epoch shows: each symmetry of each demonstration once
     data = parts[0] if len(parts) == 1 else Episodes.concat(parts, groups=np.tile(np.arange(shown), len(parts)))
     history: list[dict] = []
-    training = b.recurrent_training(action_type)
     fit = fit_bc(make_policy, data, training, seed=seed, history=history)
     policy = fit.policy
     kw = dict(obs_type="image", action_type=action_type, seed=seed)
