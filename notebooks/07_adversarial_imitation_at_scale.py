@@ -58,6 +58,7 @@ quick = False  # tiny budgets (and 2 seeds) for the tests
 budget = "cpu"  # "cpu": this machine's sizes; "paper": the paper's (GAIL parts) and the issue's (visgail.budgets)
 output_dir = ""  # "" writes to the repo's figures/, results/, runs/; else under output_dir
 workers = 2  # processes for the sweeps, one torch thread each
+yardstick_seeds = 1  # seeds of the many-hot MLP yardstick (1: seed 0, discrete; more: both action types)
 
 # %%
 import dataclasses
@@ -86,8 +87,11 @@ torch.set_num_threads(1)
 NAME = "07_adversarial_imitation_at_scale"
 globals().update(budget_parameters(NAME, budget, quick))  # "paper": the issue's sizes replace those above
 study = study_budget(budget, quick)  # the studies' budget: "full" (cpu), "paper" or "quick"
+if isinstance(yardstick_seeds, bool) or not isinstance(yardstick_seeds, int) or yardstick_seeds < 1:
+    raise ValueError(f"yardstick_seeds must be a positive integer, got {yardstick_seeds!r}")
 if quick:
     n_seeds = min(n_seeds, 2)
+    yardstick_seeds = 2  # the quick run also takes the yardstick's 5-seed path
 SEEDS = list(range(seed, seed + n_seeds))
 ACTION_TYPES = ("discrete", "continuous")
 figures_dir, results_dir, runs_dir = paths.output_dirs(output_dir, budget)
@@ -189,7 +193,9 @@ def row(run):
 # plateau, not to rank close variants.
 
 # %%
-headline_runs = sweep("headline", [job("log_d", s, a, budget_name=HEADLINE) for a in ACTION_TYPES for s in SEEDS])
+# continuous runs first (the longer ones), so that the two workers finish together; shown in order
+finished = sweep("headline", [job("log_d", s, a, budget_name=HEADLINE) for a in reversed(ACTION_TYPES) for s in SEEDS])
+headline_runs = sorted(finished, key=lambda r: (ACTION_TYPES.index(r["action_type"]), r["seed"]))
 headline_rows = [row(r) for r in headline_runs]
 print(
     pd.DataFrame(headline_rows).drop(columns=["variant", "start", "optimizer", "obs"]).round(3).to_string(index=False)
@@ -439,19 +445,32 @@ plt.show()
 # %% [markdown]
 # ## Target 2: does an adversarial learner beat its BC start?
 #
-# Per action type: the headline variant's success interval over seeds against its BC start's.
-# "Above" means the whole interval of the learner lies above the whole interval of the start.
-# A BC start that already succeeds on nearly every layout leaves no room above it, so the
-# steps are compared too: "below" when the learner's ratio interval lies under the start's.
+# Per action type and candidate: the learner's success interval over seeds against its BC
+# start's. "Above" means the whole interval of the learner lies above the whole interval of
+# the start. A BC start that already succeeds on nearly every layout leaves no room above it,
+# so the steps are compared too: "below" when the learner's ratio interval lies under the
+# start's. The candidates are the headline runs (`log D` on the keypoint encoder) and, with
+# `yardstick_seeds` above 1 (the paper budget: 5), the many-hot MLP yardstick on that many seeds
+# in both action types, at the comparisons' budget; `beats_bc_start` reports the candidate whose
+# interval stands furthest above its start's.
 
 # %%
-beats = {}
-for a in ACTION_TYPES:
-    rows = [r for r in headline_rows if r["action_type"] == a]
+YARDSTICK = "log D, many-hot MLP"
+yardstick = {("discrete", seed): comparison_runs[YARDSTICK]}  # the comparison run is seed 0's
+if yardstick_seeds > 1:
+    todo = [(a, s) for a in ACTION_TYPES for s in range(seed, seed + yardstick_seeds) if (a, s) not in yardstick]
+    yardstick |= dict(zip(todo, sweep("yardstick", [job("log_d", s, a, obs="manyhot") for a, s in todo])))
+yardstick_rows = [row(yardstick[k]) for k in sorted(yardstick, key=lambda k: (ACTION_TYPES.index(k[0]), k[1]))]
+
+
+def versus_bc_start(variant, rows):
+    # a learner's success and ratio intervals over seeds against its BC start's
     after, before = ci_row(per_seed(rows, "success")), ci_row(per_seed(rows, "bc_success"))
     ratio, bc_ratio = ci_row(per_seed(rows, "ratio")), ci_row(per_seed(rows, "bc_ratio"))
-    beats[a] = {
-        "variant": "log_d",
+    return {
+        "variant": variant,
+        "obs": rows[0]["obs"],
+        "seeds": [r["seed"] for r in rows],
         "above": bool(after["lo"] > before["hi"]),
         "success": after,
         "bc_success": before,
@@ -459,9 +478,38 @@ for a in ACTION_TYPES:
         "bc_ratio": bc_ratio,
         "ratio_below": bool(ratio["hi"] < bc_ratio["lo"]),
     }
-    print(f"{a}: log D success {format_ci(after, 3)} vs BC start {format_ci(before, 3)}: above = {beats[a]['above']}")
-    below = beats[a]["ratio_below"]
-    print(f"{a}: log D ratio {format_ci(ratio, 3)} vs BC start {format_ci(bc_ratio, 3)}: below = {below}")
+
+
+beats, beats_table = {}, {}
+for a in ACTION_TYPES:
+    candidates = {"log_d": [r for r in headline_rows if r["action_type"] == a]}
+    if yardstick_seeds > 1:
+        candidates["log_d (many-hot MLP)"] = [r for r in yardstick_rows if r["action_type"] == a]
+    compared = {k: versus_bc_start(k, rows) for k, rows in candidates.items()}
+    best = max(compared.values(), key=lambda c: (c["above"], c["success"]["lo"] - c["bc_success"]["hi"]))
+    beats[a] = best | {"candidates": compared}
+    for k, c in compared.items():
+        print(
+            f"{a}, {k}: success {format_ci(c['success'], 3)} vs BC start {format_ci(c['bc_success'], 3)}: "
+            f"above = {c['above']}; ratio {format_ci(c['ratio'], 3)} vs {format_ci(c['bc_ratio'], 3)}: "
+            f"below = {c['ratio_below']}"
+        )
+        beats_table[f"{a}: {k}, BC start"] = per_seed(candidates[k], "bc_success")
+        beats_table[f"{a}: {k}"] = per_seed(candidates[k], "success")
+    print(f"{a}: beats_bc_start reports {best['variant']!r} (above = {best['above']})")
+
+# %%
+fig, ax = plt.subplots(figsize=(2.2 + 1.1 * len(beats_table), 4.2), layout="constrained")
+plot_ci_bars(
+    beats_table,
+    "success",
+    ax=ax,
+    reference_lines={"expert": 1.0},
+    ylabel="success rate",
+    title="target 2: each learner against its BC start (500 random layouts per seed)",
+)
+save_figure(fig, figures_dir / "07_beats_bc_start.png")
+plt.show()
 
 # %% [markdown]
 # ## Notebook 06's small budget beside this one
@@ -535,6 +583,7 @@ results = {
     "n_eval": B.n_eval,
     "target": target,
     "beats_bc_start": beats,
+    "yardstick": {"rows": yardstick_rows, "seeds": yardstick_seeds},
     "recurrent_bc": {
         "rows": recurrent_rows,
         "training": RECURRENT_TRAINING,
@@ -556,8 +605,9 @@ results = {
     "settings": {
         "config": headline_runs[0]["config"],
         "cpu_s": sum(r["cpu_s"] for r in headline_runs)
-        + sum(r["cpu_s"] for r in comparison_runs.values())
-        + sum(r["cpu_s"] for r in recurrent_runs),
+        + sum(r["cpu_s"] for k, r in comparison_runs.items() if k != "log D (headline, seed 0)")  # counted above
+        + sum(r["cpu_s"] for r in recurrent_runs)
+        + sum(r["cpu_s"] for k, r in yardstick.items() if k != ("discrete", seed)),
     },
 }
 print("wrote", save_json(results, results_dir / f"{NAME}.json"))

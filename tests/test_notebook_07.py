@@ -15,6 +15,7 @@ FIGURES = (
     "07_comparisons.png",
     "07_reward_vs_success.png",
     "07_reward_fields.png",
+    "07_beats_bc_start.png",
 )
 ACTION_TYPES = {"discrete", "continuous"}
 
@@ -46,9 +47,20 @@ def test_results_hold_the_targets_in_the_issue_shape(run07):
             assert_ci_row(t[key], 2)
         assert t["expert_queries"]["values"] == [0.0, 0.0]
         assert all(0.0 <= s <= 1.0 for s in t["success"]["values"]) and all(r > 0 for r in t["ratio"]["values"])
-        b = res["beats_bc_start"][a]
-        assert b["variant"] == "log_d" and isinstance(b["above"], bool)
-        assert b["above"] == (b["success"]["lo"] > b["bc_success"]["hi"])
+        b = res["beats_bc_start"][a]  # quick: the yardstick on 2 seeds is a candidate too
+        assert set(b["candidates"]) == {"log_d", "log_d (many-hot MLP)"}
+        for name, c in b["candidates"].items():
+            assert c["variant"] == name and c["seeds"] == [0, 1] and isinstance(c["above"], bool)
+            assert c["above"] == (c["success"]["lo"] > c["bc_success"]["hi"])
+        margin = {k: (c["above"], c["success"]["lo"] - c["bc_success"]["hi"]) for k, c in b["candidates"].items()}
+        assert b["variant"] == max(margin, key=margin.get)
+        assert {k: v for k, v in b.items() if k != "candidates"} == b["candidates"][b["variant"]]
+    yardstick = res["yardstick"]["rows"]
+    assert {(r["action_type"], r["seed"], r["obs"]) for r in yardstick} == {
+        (a, s, "manyhot") for a in ACTION_TYPES for s in (0, 1)
+    }
+    first = next(r for r in res["comparisons"]["rows"] if r["run"] == "log D, many-hot MLP")
+    assert {k: v for k, v in first.items() if k != "run"} in yardstick  # seed 0's run is the comparison's
     rows = res["headline"]["rows"]
     assert {(r["action_type"], r["seed"]) for r in rows} == {(a, s) for a in ACTION_TYPES for s in (0, 1)}
     assert all(r["expert_queries"] == 0 for r in rows)

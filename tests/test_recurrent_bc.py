@@ -86,6 +86,6 @@ def test_each_action_type_trains_with_its_own_settings():
     assert full.recurrent_training("discrete") == full.recurrent_bc_discrete
     assert full.recurrent_training("continuous") == full.recurrent_bc
     assert (full.recurrent_bc_discrete.epochs, full.recurrent_bc_discrete.restarts) == (20, 1)  # no plateau to leave
-    assert (full.recurrent_bc.epochs, full.recurrent_bc.restarts) == (80, 3)
+    assert (full.recurrent_bc.epochs, full.recurrent_bc.restarts) == (40, 3)
     with pytest.raises(ValueError, match="unknown action_type 'joystick'"):
         full.recurrent_training("joystick")

@@ -251,7 +251,8 @@ def test_adversarial_section_verdicts_follow_the_numbers(tmp_path):
     assert line(text, "Game 1, discrete: <= 1.1x").endswith(f"| met: {n} of {n} seeds |")
     t |= {"met": False, "seeds_met": n - 1}
     b = res["beats_bc_start"]["continuous"]
-    b |= {"above": True}
+    for c in b.get("candidates", {b["variant"]: b}).values():  # the report shows every candidate
+        c |= {"above": True}
     text = report(tmp_path, {"07_adversarial_imitation_at_scale": res})
     assert line(text, "Game 1, discrete: <= 1.1x").endswith(f"| not met: {n - 1} of {n} seeds |")
     assert line(text, "Game 1, continuous: an adversarial learner").endswith("| met |")

@@ -51,20 +51,23 @@ def section_07(rep: Report, res: dict) -> None:
             f"expert queries {t['expert_queries']['mean']:.0f}",
             f"{'met' if t['met'] else 'not met'}: {t['seeds_met']} of {len(t['ratio']['values'])} seeds",
         )
-    for a, b in res["beats_bc_start"].items():
-        rep.row(
-            f"Game 1, {a}: an adversarial learner's success interval above its BC start's",
-            "(our target)",
-            f"{b['variant']}: {ci(b['success'], 1, True)} vs BC start {ci(b['bc_success'], 1, True)}",
-            "met" if b["above"] else "not met (intervals touch or overlap)",
-        )
-        if "ratio_below" in b:
+    for a, best in res["beats_bc_start"].items():
+        for b in best.get("candidates", {best["variant"]: best}).values():  # older files: the headline only
+            seeds = f", {len(b['seeds'])} seeds" if "seeds" in b else ""
             rep.row(
-                f"Game 1, {a}: an adversarial learner's step ratio interval below its BC start's",
-                "(beside the target)",
-                f"{b['variant']}: {ci(b['ratio'], 3)} vs BC start {ci(b['bc_ratio'], 3)}",
-                "yes" if b["ratio_below"] else "no (intervals touch or overlap)",
+                f"Game 1, {a}: an adversarial learner's success interval above its BC start's",
+                "(our target)",
+                f"{b['variant']}{seeds}: {ci(b['success'], 1, True)} vs BC start {ci(b['bc_success'], 1, True)}",
+                "met" if b["above"] else "not met (intervals touch or overlap)",
             )
+            if "ratio_below" in b:
+                rep.row(
+                    f"Game 1, {a}: an adversarial learner's step ratio interval below its BC start's",
+                    "(beside the target)",
+                    f"{b['variant']}{seeds}: {ci(b['ratio'], 3)} vs BC start {ci(b['bc_ratio'], 3)}",
+                    "yes" if b["ratio_below"] else "no (intervals touch or overlap)",
+                )
+    rep.figure("07_beats_bc_start.png", "Target 2: each adversarial learner's success against its BC start's")
     rep.add("", "### Comparisons (seed 0, discrete moves)")
     rep.figure("07_comparisons.png", "Success and discriminator accuracy per comparison")
     rep.add("", "| Run | Policy env-steps | Ratio | Success | BC start ratio |", "|---|---|---|---|---|")

@@ -69,12 +69,12 @@ PAPER: dict[str, dict[str, Any]] = {
     },
     "05_step_count_comparison": {"n_fixed_layouts": 1000},
     "06_beyond_the_dagger_problem": {},
-    "07_adversarial_imitation_at_scale": {},
+    "07_adversarial_imitation_at_scale": {"yardstick_seeds": 5},
     "08_all_games_from_pixels_and_text": {"n_ablation_seeds": 5, "continuous": True},
 }
 """Per notebook, the parameters that ``budget="paper"`` sets (the others keep their
-values). Notebooks 06 and 07 choose their studies' ``"paper"`` budgets instead
-(``study_budget``)."""
+values). Notebooks 06 and 07 also choose their studies' ``"paper"`` budgets
+(``study_budget``); 07 runs its many-hot yardstick on 5 seeds there."""
 
 
 def check_budget(budget: Any) -> str:

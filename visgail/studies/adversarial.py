@@ -119,11 +119,11 @@ class AdversarialBudget:
     """Layouts rolled out side by side."""
     n_steps: int = BASE.n_steps
     """Steps of each per iteration."""
-    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=80, lr_schedule="cosine", restarts=3, restart_epochs=8)
+    recurrent_bc: MissionBCConfig = MissionBCConfig(epochs=40, lr_schedule="cosine", restarts=3, restart_epochs=8)
     """Training of the recurrent BC agent with continuous moves (``visgail.studies.recurrent_bc``, no adversary;
     ``recurrent_bc_discrete`` for discrete ones):
     passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
-    08's). 80, not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
+    08's). 40 (below; 80 before that), not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
     ``EVAL_SEED``) gave continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
     seeds 1 and 2: 1.031 and 1.083 at 40, 1.030 and 1.040 at 80; discrete was 1.002-1.007
     at 20 (about 40 CPU-s a run at 20 epochs, 120 at 80, on an AMD EPYC core). Cosine,
@@ -143,7 +143,12 @@ class AdversarialBudget:
     every continuous seed 0-9 left it (9 of 10 at the target; seed 2 missed at 1.241 from
     2 of its 500 layouts, both with Goal1 beside Goal0 on the bottom edge: with Goal1
     anywhere else the same agent reaches Goal0 in 5-9 steps), hence
-    ``AdversarialBudget.recurrent_distractors``."""
+    ``AdversarialBudget.recurrent_distractors``.
+
+    40 epochs, not 80, since 2026-12-23 (with the restarts and the Goal1 copies; an AMD EPYC
+    core, outside the notebook): continuous seeds 0-9 at 1.025-1.066x, 100% success, 103-117
+    CPU-s a run, against 1.005-1.032x and 178-191 CPU-s (seeds 0-4) at 80 epochs: a tenth
+    of the notebook's CPU time for a ratio still well inside the 1.1x target."""
 
     recurrent_bc_discrete: MissionBCConfig = MissionBCConfig(epochs=20, lr_schedule="cosine")
     """The same with discrete moves: 20 epochs, one initialisation. The discrete loss shows no
