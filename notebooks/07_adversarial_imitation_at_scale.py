@@ -164,19 +164,21 @@ def row(run):
 # One iteration (2,048 policy steps) costs 0.3 to 2.4 s on one core of the machines this
 # project has run on (`benchmarks/bench_train.py --only-keypoint-ppo --threads 1`; the README
 # records them). In the committed run (an AMD EPYC with AVX2, 2026-12-23) a 1,003,520-step run
-# from a BC start, its evaluations included, took 294-332 CPU-s with discrete moves and 323-361
-# with continuous ones (206-214 and 257-283 on the same day's earlier host, bit for bit the same
-# runs), and the many-hot yardstick, an MLP on the 10x10x3 world, 80 CPU-s at 401,408 steps. 1M
+# from a BC start, its evaluations included, took 245-269 CPU-s with discrete moves and 304-343
+# with continuous ones (206-214 and 257-283 on an earlier host that day, 294-332 and 323-361 on a
+# later one, bit for bit the same runs), and the many-hot yardstick, an MLP on the 10x10x3 world,
+# 76 CPU-s at 401,408 steps. 1M
 # steps for all 18 runs and the recurrent BC agent took about 58 minutes on two cores of an
 # earlier host, over the issue's 45 (`budget="paper"` runs it: the README reports that run). So
 # the 10 headline runs, on which the targets are measured, get the issue's 1,003,520 steps (490
 # iterations, a curve point every 49 = 100,352 steps), and each comparison gets 401,408. The
 # comparisons from a BC start load seed 0's from the headline run (`bc_dir`,
-# `visgail.studies.bc_cache`: the same weights, bit for bit). The committed run took **2,826 s
-# (47.1 minutes)**, over the issue's 45: headline 1,664 s, recurrent BC 611 s, comparisons 534 s,
-# on a host that ran the unchanged headline runs at 1.35x their CPU-s of the run before (2,935
-# s, with headline 1,241 s, the two-layer many-hot network at 786 CPU-s and the discrete
-# recurrent BC agent at 80 epochs and 3 initialisations).
+# `visgail.studies.bc_cache`: the same weights, bit for bit). The committed run, from empty
+# `runs/` and `data/`, took **2,377 s (39.6 minutes)**, within the issue's 45: headline 1,497 s,
+# recurrent BC 380 s, comparisons 484 s (the run before it, with the continuous recurrent BC
+# agent at 80 epochs, took 2,826 s on a host about 5% slower on the same runs). The many-hot
+# yardstick runs on seed 0 (discrete) here; `yardstick_seeds=5` (the paper budget's) adds seeds 1-4
+# and the continuous seeds, for target 2 (below).
 #
 # What the headline curves show (committed run, seed means on 100 layouts): with discrete moves
 # they are flat from the first point (6.3-6.7 steps to the goal from 100,352 to 1,003,520
@@ -244,7 +246,7 @@ plt.show()
 # (`visgail.learn.augment.move_distractor`: Goal1 neither blocks nor ends an episode and the
 # expert ignores it, so a copy is as likely a layout as the original, with the same moves; an
 # epoch shows one version of each of the 800, drawn anew), the learning rate annealed on a
-# cosine from 1e-3 towards 0: with continuous moves for 80 epochs from the best of 3
+# cosine from 1e-3 towards 0: with continuous moves for 40 epochs from the best of 3
 # initialisations by training loss after 8 epochs (`B.recurrent_bc`,
 # `visgail.learn.bc_restarts.fit_bc`), with discrete moves for 20 epochs from one
 # (`B.recurrent_bc_discrete`) (`visgail.studies.recurrent_bc.run_recurrent_bc`). No expert
@@ -257,10 +259,12 @@ plt.show()
 # copies, seed 2 headed for a bottom corner and stayed there on the 2 of its 500 layouts where
 # Goal1 sat beside Goal0 on the bottom edge (1.241x at 99.6%); with Goal1 anywhere else the
 # same agent reached Goal0 in 5-9 steps. The copies show the agent many more places of Goal1.
-# With both, continuous seeds 0-9 end at 1.005-1.049x the expert's steps and 100% success.
+# With both, continuous seeds 0-9 end at 1.005-1.049x the expert's steps and 100% success
+# after 80 epochs, and at 1.025-1.066x after 40 (103-117 CPU-s a run against 178-191), the
+# setting used here.
 # The discrete loss has no plateau, and 20 epochs from one initialisation gave seeds 0-9
 # 1.0006-1.0058x at 100% (48-65 CPU-s a run, against 160-174 with the continuous recipe).
-# In the committed run: 1.000-1.001x (discrete) and 1.005-1.032x (continuous), 100% success on
+# In the committed run: 1.002-1.006x (discrete) and 1.027-1.066x (continuous), 100% success on
 # every seed, so target 1 is met in both action types.
 
 # %%
