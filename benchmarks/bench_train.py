@@ -414,12 +414,25 @@ def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
 
 
 def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
-    """``keypoint_ppo_steps_per_s`` (at the first thread count) and the rows behind it."""
+    """``keypoint_ppo_steps_per_s`` (one run, at the first thread count) and the rows behind
+    it, and ``keypoint_ppo_side_by_side``: one single-thread run per core at once, the rate
+    at which the studies' sweeps consume policy env-steps on this machine."""
     rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed) | {"cpu": cpu_model()}
             for t in args.threads}  # fmt: skip
     for r in rows.values():
         print(keypoint_ppo.line(r), flush=True)
-    return {"keypoint_ppo_steps_per_s": rows[str(args.threads[0])]["steps_per_s"], "keypoint_ppo": rows}
+    cores = len(os.sched_getaffinity(0))  # the cores this process may use (os.cpu_count counts the host's)
+    side = keypoint_ppo.measure_side_by_side(cores, args.repeats + 2, seed=args.seed) | {"cpu": cpu_model()}
+    print(
+        f"keypoint GAIL+PPO, {side['processes']} runs side by side, one thread each: {side['steps_per_s']:.0f} policy "
+        f"steps/s on the machine (each run {', '.join(f'{v:.0f}' for v in side['per_run_steps_per_s'])})",
+        flush=True,
+    )
+    return {
+        "keypoint_ppo_steps_per_s": rows[str(args.threads[0])]["steps_per_s"],  # one run, the issue's row
+        "keypoint_ppo": rows,
+        "keypoint_ppo_side_by_side": side,
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

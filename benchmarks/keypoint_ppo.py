@@ -15,6 +15,7 @@ iteration's. Each row also records the phase split ``gail_step`` reports and the
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import statistics
 import time
@@ -44,8 +45,10 @@ CONFIG = GAILConfig(
 PHASES = ("rollout_s", "critic_s", "reward_s", "policy_s")
 
 
-def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectories: int = 100) -> dict:
-    """Time ``repeats`` whole iterations of ``CONFIG`` on ``threads`` torch threads."""
+def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectories: int = 100, barrier=None) -> dict:
+    """Time ``repeats`` whole iterations of ``CONFIG`` on ``threads`` torch threads.
+    ``barrier`` (a ``multiprocessing`` barrier): wait on it after the warm-up iteration, so
+    that runs in several processes time their iterations side by side."""
     torch.set_num_threads(threads)
     expert = generate_dataset(1, expert_trajectories, obs_type="image", action_type="discrete", seed=seed)
     venv = make_env(CONFIG)
@@ -61,6 +64,10 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
             row["load_1min"] = os.getloadavg()[0]
             if i:  # iteration 0 warms up allocator and autograd
                 rows.append(row)
+            elif barrier is not None:
+                barrier.wait()
+                window_start = time.monotonic()
+        window = time.monotonic() - window_start if barrier is not None else None
     finally:
         venv.close()
     steps = CONFIG.num_envs * CONFIG.n_steps
@@ -75,6 +82,34 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
         "phases_s": {p: statistics.median(r[p] for r in rows) for p in PHASES},
         "load_1min": [r["load_1min"] for r in rows],
         "config": "benchmarks/keypoint_ppo.py: CONFIG",
+    } | ({} if window is None else {"timed_window_s": window, "timed_steps": steps * len(rows)})
+
+
+def _side(threads: int, repeats: int, seed: int, barrier, queue) -> None:
+    queue.put(measure(threads, repeats, seed=seed, barrier=barrier))
+
+
+def measure_side_by_side(processes: int = 2, repeats: int = 5, *, seed: int = 0) -> dict:
+    """``processes`` runs of ``measure(1, repeats)`` at once, one process and one torch thread
+    each, as the studies' sweeps run them on this machine's cores; their timed iterations start
+    together (a barrier after each one's warm-up). ``steps_per_s``: all runs' timed policy
+    env-steps over the longest run's timed window, the machine's rate, not one run's."""
+    ctx = multiprocessing.get_context("spawn")
+    barrier, queue = ctx.Barrier(processes), ctx.Queue()
+    procs = [ctx.Process(target=_side, args=(1, repeats, seed, barrier, queue)) for _ in range(processes)]
+    for proc in procs:
+        proc.start()
+    runs = [queue.get() for _ in procs]
+    for proc in procs:
+        proc.join()
+    steps = sum(r["timed_steps"] for r in runs)
+    return {
+        "steps_per_s": steps / max(r["timed_window_s"] for r in runs),
+        "processes": processes,
+        "per_run_steps_per_s": [r["steps_per_s"] for r in runs],
+        "target_steps_per_s": TARGET_STEPS_PER_S,
+        "target_met": steps / max(r["timed_window_s"] for r in runs) >= TARGET_STEPS_PER_S,
+        "config": "benchmarks/keypoint_ppo.py: CONFIG, one torch thread a process",
     }
 
 

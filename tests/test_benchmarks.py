@@ -2,6 +2,7 @@
 asserted here: they belong to benchmarks/, on a quiet machine)."""
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -89,6 +90,10 @@ def test_bench_train_writes_its_json(tmp_path):
     row = data["keypoint_ppo"]["1"]
     assert data["keypoint_ppo_steps_per_s"] == row["steps_per_s"] > 0
     assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]
+    side = data["keypoint_ppo_side_by_side"]  # one single-thread run per core, timed together
+    assert side["processes"] == len(os.sched_getaffinity(0)) == len(side["per_run_steps_per_s"])
+    assert side["steps_per_s"] > 0 and all(v > 0 for v in side["per_run_steps_per_s"])
+    assert side["target_met"] == (side["steps_per_s"] >= side["target_steps_per_s"])
 
 
 def test_bench_mission_bc_writes_its_json(tmp_path):
