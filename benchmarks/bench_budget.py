@@ -15,7 +15,9 @@ multiplied by how often the notebook runs it: "a timed iteration times the count
 - BC (04, and 06's reward study): one epoch on the 1000 Section 4.2 demonstrations at
   batch 1600, times 1000 epochs.
 - 07: one GAIL+PPO iteration of the headline configuration (keypoints, ``log D``,
-  2,048 steps) times 490 iterations, times the notebook's runs.
+  2,048 steps) times 490 iterations, times the notebook's runs; the many-hot yardstick's 9
+  extra runs at the paper profile (``yardstick_seeds=5``) at the committed paper-budget run's
+  mean CPU seconds a run (``results/paper/07_adversarial_imitation_at_scale.json``).
 - 08: the paper profile changes run counts, not sizes, so its cost is the committed CPU run's
   per-run CPU seconds (``results/08_all_games_from_pixels_and_text.json``, ``cpu_s``,
   measured on the machine named there) times the paper profile's runs.
@@ -168,6 +170,11 @@ def main(argv: list[str] | None = None) -> int:
     n06 = len(res06["seeds"])
     reward_variants = len(res06["reward_bias"]["variants"])
     n07 = len(res07["seeds"]) * 2 + len(res07["comparisons"]["rows"]) - 1  # row 0 is headline seed 0
+    # the many-hot yardstick's extra seeds (seed 0, discrete, is a comparison above), at the mean CPU-s
+    # of the committed paper-budget run's yardstick runs
+    n_yard = 2 * PAPER["07_adversarial_imitation_at_scale"]["yardstick_seeds"] - 1
+    paper07 = json.loads((paths.RESULTS / "paper" / "07_adversarial_imitation_at_scale.json").read_text())
+    per_yard = float(np.mean([r["cpu_s"] for r in paper07["yardstick"]["rows"]]))
     per_run_08 = float(np.mean(list(res08["cpu_s"].values())))
     runs08 = len(res08["seeds"]) * 2 + 3 * PAPER["08_all_games_from_pixels_and_text"]["n_ablation_seeds"]
     notebooks = {
@@ -181,8 +188,10 @@ def main(argv: list[str] | None = None) -> int:
             "studies keep their CPU sizes)",
         },
         "07_adversarial_imitation_at_scale": {
-            "jobs": [units["07 GAIL+PPO run"]["iteration_cpu_s"] * adversarial.BUDGETS["paper"].iterations] * n07,
-            "what": f"{n07} runs of 490 iterations x 2,048 steps (the BC starts and evaluations not counted)",
+            "jobs": [units["07 GAIL+PPO run"]["iteration_cpu_s"] * adversarial.BUDGETS["paper"].iterations] * n07
+            + [per_yard] * n_yard,
+            "what": f"{n07} runs of 490 iterations x 2,048 steps (the BC starts and evaluations not counted) and "
+            f"{n_yard} many-hot yardstick runs at the committed paper-budget run's mean {per_yard:.0f} CPU-s a run",
         },
         "08_all_games_from_pixels_and_text": {
             "jobs": [per_run_08] * runs08,
