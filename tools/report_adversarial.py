@@ -55,14 +55,14 @@ def section_07(rep: Report, res: dict) -> None:
         for b in best.get("candidates", {best["variant"]: best}).values():  # older files: the headline only
             seeds = f", {len(b['seeds'])} seeds" if "seeds" in b else ""
             rep.row(
-                f"Game 1, {a}: an adversarial learner's success interval above its BC start's",
+                f"Game 1, {a}: an adversarial learner's success interval above its BC start's ({b['variant']})",
                 "(our target)",
                 f"{b['variant']}{seeds}: {ci(b['success'], 1, True)} vs BC start {ci(b['bc_success'], 1, True)}",
                 "met" if b["above"] else "not met (intervals touch or overlap)",
             )
             if "ratio_below" in b:
                 rep.row(
-                    f"Game 1, {a}: an adversarial learner's step ratio interval below its BC start's",
+                    f"Game 1, {a}: an adversarial learner's step ratio interval below its BC start's ({b['variant']})",
                     "(beside the target)",
                     f"{b['variant']}{seeds}: {ci(b['ratio'], 3)} vs BC start {ci(b['bc_ratio'], 3)}",
                     "yes" if b["ratio_below"] else "no (intervals touch or overlap)",
