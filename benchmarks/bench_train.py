@@ -417,12 +417,14 @@ def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
     """``keypoint_ppo_steps_per_s`` (one run, at the first thread count) and the rows behind
     it, and ``keypoint_ppo_side_by_side``: one single-thread run per core at once, the rate
     at which the studies' sweeps consume policy env-steps on this machine."""
-    rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed) | {"cpu": cpu_model()}
-            for t in args.threads}  # fmt: skip
+    demos = args.expert_trajectories
+    rows = {str(t): keypoint_ppo.measure(t, args.repeats + 2, seed=args.seed, expert_trajectories=demos)
+            | {"cpu": cpu_model()} for t in args.threads}  # fmt: skip
     for r in rows.values():
         print(keypoint_ppo.line(r), flush=True)
     cores = len(os.sched_getaffinity(0))  # the cores this process may use (os.cpu_count counts the host's)
-    side = keypoint_ppo.measure_side_by_side(cores, args.repeats + 2, seed=args.seed) | {"cpu": cpu_model()}
+    side = keypoint_ppo.measure_side_by_side(cores, args.repeats + 2, seed=args.seed, expert_trajectories=demos)
+    side |= {"cpu": cpu_model()}
     print(
         f"keypoint GAIL+PPO, {side['processes']} runs side by side, one thread each: {side['steps_per_s']:.0f} policy "
         f"steps/s on the machine (each run {', '.join(f'{v:.0f}' for v in side['per_run_steps_per_s'])})",

@@ -85,18 +85,21 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
     } | ({} if window is None else {"timed_window_s": window, "timed_steps": steps * len(rows)})
 
 
-def _side(threads: int, repeats: int, seed: int, barrier, queue) -> None:
-    queue.put(measure(threads, repeats, seed=seed, barrier=barrier))
+def _side(threads: int, repeats: int, seed: int, expert_trajectories: int, barrier, queue) -> None:
+    queue.put(measure(threads, repeats, seed=seed, expert_trajectories=expert_trajectories, barrier=barrier))
 
 
-def measure_side_by_side(processes: int = 2, repeats: int = 5, *, seed: int = 0) -> dict:
+def measure_side_by_side(
+    processes: int = 2, repeats: int = 5, *, seed: int = 0, expert_trajectories: int = 100
+) -> dict:
     """``processes`` runs of ``measure(1, repeats)`` at once, one process and one torch thread
     each, as the studies' sweeps run them on this machine's cores; their timed iterations start
     together (a barrier after each one's warm-up). ``steps_per_s``: all runs' timed policy
     env-steps over the longest run's timed window, the machine's rate, not one run's."""
     ctx = multiprocessing.get_context("spawn")
     barrier, queue = ctx.Barrier(processes), ctx.Queue()
-    procs = [ctx.Process(target=_side, args=(1, repeats, seed, barrier, queue)) for _ in range(processes)]
+    args = (1, repeats, seed, expert_trajectories, barrier, queue)
+    procs = [ctx.Process(target=_side, args=args) for _ in range(processes)]
     for proc in procs:
         proc.start()
     runs = [queue.get() for _ in procs]
