@@ -73,7 +73,7 @@ from visgail import paths
 from visgail.budgets import budget_parameters, study_budget
 from visgail.env.datasets import expert_dataset
 from visgail.plots.adversarial import plot_budget_curves, plot_reward_field, plot_reward_vs_success
-from visgail.plots.beyond import plot_ci_bars
+from visgail.plots.beyond import colour, plot_ci_bars
 from visgail.plots.frames import save_figure
 from visgail.studies.action_field import visited_cells
 from visgail.studies.adversarial import BUDGETS, run_adversarial
@@ -484,7 +484,7 @@ def versus_bc_start(variant, rows):
     }
 
 
-beats, beats_table = {}, {}
+beats, beats_table, beats_colours = {}, {}, {}
 for a in ACTION_TYPES:
     candidates = {"log_d": [r for r in headline_rows if r["action_type"] == a]}
     if yardstick_seeds > 1:
@@ -500,6 +500,8 @@ for a in ACTION_TYPES:
         )
         beats_table[f"{a}: {k}, BC start"] = per_seed(candidates[k], "bc_success")
         beats_table[f"{a}: {k}"] = per_seed(candidates[k], "success")
+        beats_colours[f"{a}: {k}, BC start"] = "0.75"  # every BC start grey, each learner in its colour
+        beats_colours[f"{a}: {k}"] = colour(list(candidates).index(k))
     print(f"{a}: beats_bc_start reports {best['variant']!r} (above = {best['above']})")
 
 # %%
@@ -509,6 +511,7 @@ plot_ci_bars(
     "success",
     ax=ax,
     reference_lines={"expert": 1.0},
+    colours=beats_colours,
     ylabel="success rate",
     title="target 2: each learner against its BC start (500 random layouts per seed)",
 )

@@ -103,3 +103,15 @@ def test_rounds_mean_line_and_band():
     with pytest.raises(KeyError, match="mean_length"):
         plot_rounds(rows, "mean_length")
     plt.close("all")
+
+
+def test_ci_bars_take_the_colours_given_by_name_and_okabe_ito_for_the_rest():
+    from matplotlib.colors import to_rgba
+
+    from visgail.plots.beyond import colour
+
+    values = {"BC start": [0.9, 0.92], "GAIL": [1.0, 0.99], "DAgger": [0.95, 0.97]}
+    fig = plot_ci_bars(values, "success", colours={"BC start": "0.75", "GAIL": "#d55e00"})
+    faces = [b.get_facecolor() for b in _bars(fig.axes[0])]
+    assert faces[0] == to_rgba("0.75") and faces[1] == to_rgba("#d55e00")
+    assert faces[2] == to_rgba(colour(2))  # not named: the third bar's Okabe-Ito colour, as before

@@ -142,6 +142,7 @@ def plot_ci_bars(
     ylabel: str | None = None,
     label_key: str = "variant",
     order: Sequence[str] | None = None,
+    colours: Mapping[str, str] | None = None,
     ax: Axes | None = None,
 ) -> Figure:
     """One bar per variant: mean of ``metric`` over seeds, 95% interval, seed dots.
@@ -149,7 +150,9 @@ def plot_ci_bars(
     ``table``: ``{variant: [per-seed values]}``, per-seed rows or summary rows keyed by
     ``label_key``. ``reference_lines``: ``{label: value}`` drawn as grey horizontal
     lines (e.g. ``{"expert": 6.49, "uniform random": 190}``). ``ylabel`` should carry
-    the unit (default: the metric's name)."""
+    the unit (default: the metric's name). ``colours``: ``{variant: matplotlib colour}``
+    for bars that belong together (e.g. a learner and its start); the others take the
+    Okabe-Ito colours in turn."""
     if isinstance(table, Mapping):
         table = [{label_key: k, "seed": i, metric: v} for k, vals in table.items() for i, v in enumerate(vals)]
     rows = _group(table, [label_key], metric)
@@ -158,7 +161,7 @@ def plot_ci_bars(
     rows = [by_name[n] for n in names]
     ax = _new_axes(ax, (max(3.2, 0.9 * len(rows) + 1.5), 3.4))
     x = np.arange(len(rows), dtype=np.float64)
-    _bars(ax, x, rows, 0.65, [colour(i) for i in range(len(rows))])
+    _bars(ax, x, rows, 0.65, [(colours or {}).get(n, colour(i)) for i, n in enumerate(names)])
     _references(ax, reference_lines)
     labels = [wrap(str(n), 14) for n in names]
     tilt = len(labels) > 3 and max(len(t) for t in labels) > 9  # long names side by side would overlap
