@@ -105,13 +105,13 @@ def measure_side_by_side(
     runs = [queue.get() for _ in procs]
     for proc in procs:
         proc.join()
-    steps = sum(r["timed_steps"] for r in runs)
+    rate = sum(r["timed_steps"] for r in runs) / max(r["timed_window_s"] for r in runs)
     return {
-        "steps_per_s": steps / max(r["timed_window_s"] for r in runs),
+        "steps_per_s": rate,
         "processes": processes,
         "per_run_steps_per_s": [r["steps_per_s"] for r in runs],
         "target_steps_per_s": TARGET_STEPS_PER_S,
-        "target_met": steps / max(r["timed_window_s"] for r in runs) >= TARGET_STEPS_PER_S,
+        "target_met": rate >= TARGET_STEPS_PER_S,
         "config": "benchmarks/keypoint_ppo.py: CONFIG, one torch thread a process",
     }
 

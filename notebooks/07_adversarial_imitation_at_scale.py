@@ -137,6 +137,11 @@ def sweep(section, jobs, fn=run_adversarial):
     return out
 
 
+def in_order(runs):
+    # runs (or rows) in the order they are shown: discrete first, then by seed
+    return sorted(runs, key=lambda r: (ACTION_TYPES.index(r["action_type"]), r["seed"]))
+
+
 def row(run):
     # the per-seed numbers of one run, as a flat dict
     return {
@@ -197,7 +202,7 @@ def row(run):
 # %%
 # continuous runs first (the longer ones), so that the two workers finish together; shown in order
 finished = sweep("headline", [job("log_d", s, a, budget_name=HEADLINE) for a in reversed(ACTION_TYPES) for s in SEEDS])
-headline_runs = sorted(finished, key=lambda r: (ACTION_TYPES.index(r["action_type"]), r["seed"]))
+headline_runs = in_order(finished)
 headline_rows = [row(r) for r in headline_runs]
 print(
     pd.DataFrame(headline_rows).drop(columns=["variant", "start", "optimizer", "obs"]).round(3).to_string(index=False)
@@ -271,7 +276,7 @@ plt.show()
 # continuous runs first (the longer ones), so that the two workers finish together; shown in order
 recurrent_jobs = [dict(seed=s, action_type=a, budget=study) for a in reversed(ACTION_TYPES) for s in SEEDS]
 finished = sweep("recurrent_bc", recurrent_jobs, run_recurrent_bc)
-recurrent_runs = sorted(finished, key=lambda r: (ACTION_TYPES.index(r["action_type"]), r["seed"]))
+recurrent_runs = in_order(finished)
 recurrent_rows = [
     {
         "action_type": r["action_type"],
@@ -464,7 +469,7 @@ yardstick = {("discrete", seed): comparison_runs[YARDSTICK]}  # the comparison r
 if yardstick_seeds > 1:
     todo = [(a, s) for a in ACTION_TYPES for s in range(seed, seed + yardstick_seeds) if (a, s) not in yardstick]
     yardstick |= dict(zip(todo, sweep("yardstick", [job("log_d", s, a, obs="manyhot") for a, s in todo])))
-yardstick_rows = [row(yardstick[k]) for k in sorted(yardstick, key=lambda k: (ACTION_TYPES.index(k[0]), k[1]))]
+yardstick_rows = in_order(row(r) for r in yardstick.values())
 
 
 def versus_bc_start(variant, rows):

@@ -123,8 +123,9 @@ class AdversarialBudget:
     """Training of the recurrent BC agent with continuous moves (``visgail.studies.recurrent_bc``, no adversary;
     ``recurrent_bc_discrete`` for discrete ones):
     passes over the demonstrations' 800 images (8 episodes an Adam step, Adam 1e-3, notebook
-    08's). 40 (below; 80 before that), not notebook 08's 20: a probe on notebook 08's evaluation layouts (500 from
-    ``EVAL_SEED``) gave continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
+    08's). 40 (below; 80 before that), not notebook 08's 20. Before the restarts and the Goal1
+    copies, a probe on notebook 08's evaluation layouts (500 from ``EVAL_SEED``) gave
+    continuous ratios 1.078-1.159 at 20 epochs (seeds 0-4), and for
     seeds 1 and 2: 1.031 and 1.083 at 40, 1.030 and 1.040 at 80; discrete was 1.002-1.007
     at 20 (about 40 CPU-s a run at 20 epochs, 120 at 80, on an AMD EPYC core). Cosine,
     not constant: at a constant 1e-3, continuous seed 1 on an Intel Xeon with AMX ended
@@ -147,8 +148,8 @@ class AdversarialBudget:
 
     40 epochs, not 80, since 2026-12-23 (with the restarts and the Goal1 copies; an AMD EPYC
     core, outside the notebook): continuous seeds 0-9 at 1.025-1.066x, 100% success, 103-117
-    CPU-s a run, against 1.005-1.032x and 178-191 CPU-s (seeds 0-4) at 80 epochs: a tenth
-    of the notebook's CPU time for a ratio still well inside the 1.1x target."""
+    CPU-s a run, against 1.005-1.032x and 178-191 CPU-s (seeds 0-4) at 80 epochs: about 8%
+    less of the notebook's CPU time, for a ratio still well inside the 1.1x target."""
 
     recurrent_bc_discrete: MissionBCConfig = MissionBCConfig(epochs=20, lr_schedule="cosine")
     """The same with discrete moves: 20 epochs, one initialisation. The discrete loss shows no
