@@ -1,0 +1,60 @@
+"""tools/probe_all_games.py: notebook 08's agent with budget fields changed, resumable."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from visgail.studies.all_games import BUDGETS
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+import probe_all_games as tool  # noqa: E402 (a script beside the library)
+
+
+def test_settings_change_the_named_fields_and_nothing_else():
+    base = BUDGETS["full"]
+    b = tool.apply_settings(base, ["bc.tbptt=64", "n_eval=50", "dart=[]", "every_renaming=false"])
+    assert (b.bc.tbptt, b.n_eval, b.dart, b.every_renaming) == (64, 50, (), False)
+    assert tool.apply_settings(base, []) == base
+    assert b.bc.epochs == base.bc.epochs and b.n_demos == base.n_demos
+
+
+@pytest.mark.parametrize(
+    "setting,match",
+    [
+        ("bc.tbtt=64", "unknown MissionBCConfig field 'tbtt': choose one of .*'tbptt'"),
+        ("epochs=3", "unknown AllGamesBudget field 'epochs': choose one of .*or bc.<field>"),
+        ("tbptt", "--set takes FIELD=VALUE or bc.FIELD=VALUE, got 'tbptt'"),
+        ("bc.tbptt=0", "tbptt must be a positive integer, got 0"),
+    ],
+)
+def test_a_bad_setting_is_a_clear_error(setting, match):
+    with pytest.raises(ValueError, match=match):
+        tool.apply_settings(BUDGETS["quick"], [setting])
+
+
+def test_the_command_rejects_a_bad_setting_before_any_run(tmp_path):
+    cmd = [sys.executable, str(ROOT / "tools" / "probe_all_games.py"), "--set", "bc.nope=1", "--out", str(tmp_path)]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert out.returncode == 2 and "unknown MissionBCConfig field 'nope'" in out.stderr
+    assert not any(tmp_path.iterdir())
+
+
+def test_a_quick_probe_prints_every_game_and_resumes_from_its_cache(tmp_path, capsys, one_thread):
+    argv = ["--budget", "quick", "--set", "bc.tbptt=2", "--workers", "1", "--out", str(tmp_path / "cache"),
+            "--data-dir", str(tmp_path / "data")]  # fmt: skip
+    assert tool.main(argv) == 0
+    first = capsys.readouterr().out
+    assert "seed 0: final BC loss" in first and "bc.tbptt=2" in first
+    bc_line = next(line for line in first.splitlines() if line.strip().startswith("bc:"))
+    assert all(f" {g} " in f" {bc_line} " for g in range(1, 12))
+    assert "dagger:" in first and "heldout:" in first  # the film variant's rows
+    files = {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.json")}
+    assert len(files) == 1
+    assert tool.main(argv) == 0  # read from the cache, not recomputed
+    assert capsys.readouterr().out.split("CPU-s")[0] == first.split("CPU-s")[0]
+    assert {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.json")} == files

@@ -1,0 +1,126 @@
+"""Notebook 08's agent with some budget fields changed: a probe, resumable, per seed.
+
+    python tools/probe_all_games.py --set bc.tbptt=64 --seeds 0 1
+        [--variant film] [--action-type discrete] [--budget full] [--workers 2] [--out DIR] [--data-dir DIR]
+
+Runs ``visgail.studies.all_games.run_all_games(variant, seed, action_type=..., budget=B)``
+for each seed, where ``B`` is ``BUDGETS[--budget]`` with each ``--set`` applied:
+``bc.FIELD=VALUE`` sets a ``MissionBCConfig`` field of its ``bc``, ``FIELD=VALUE`` an
+``AllGamesBudget`` field. VALUE is read as JSON where it parses (``64``, ``0.5``,
+``false``, ``["continuous"]``, a list becoming a tuple), else as a string. Without
+``--set`` it is notebook 08's own run of that variant and seed (the baseline a probe is
+read against: notebook 08 runs seed ``s`` with ``run_all_games(variant, s, ...)``, so the
+same code on the same CPU gives the same numbers).
+
+The runs go through ``visgail.studies.sweep.run_sweep`` on ``--workers`` processes (one
+torch thread each, as notebook 08's), cached under ``--out`` (default
+``runs/probes/all_games``): an interrupted probe resumes, and a finished one prints again
+without recomputing. Printed per seed: every game's success and steps over the noisy
+expert's after BC (and after DAgger for ``film``), the held-out missions, the final BC
+training loss and the run's CPU time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict, fields, replace
+from pathlib import Path
+
+from visgail.env.constants import ACTION_TYPES
+from visgail.paths import RUNS
+from visgail.studies.all_games import BUDGETS, VARIANTS, AllGamesBudget, run_all_games
+from visgail.studies.sweep import run_sweep
+
+
+def parse_value(text: str):
+    """``text`` as JSON where it parses (a list as a tuple), else the string itself."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        return text
+    return tuple(value) if isinstance(value, list) else value
+
+
+def apply_settings(budget: AllGamesBudget, settings: list[str]) -> AllGamesBudget:
+    """``budget`` with each ``"[bc.]FIELD=VALUE"`` of ``settings`` applied (see the module
+    docstring); an unknown field or a malformed setting raises a ``ValueError`` naming it
+    and the allowed fields, and a bad value the dataclass's own ``ValueError``."""
+    top = {f.name for f in fields(AllGamesBudget)} - {"bc"}
+    inner = {f.name for f in fields(budget.bc)}
+    for setting in settings:
+        name, sep, text = setting.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set takes FIELD=VALUE or bc.FIELD=VALUE, got {setting!r}")
+        value = parse_value(text)
+        if name.startswith("bc."):
+            field = name[3:]
+            if field not in inner:
+                raise ValueError(f"unknown MissionBCConfig field {field!r}: choose one of {sorted(inner)}")
+            budget = replace(budget, bc=replace(budget.bc, **{field: value}))
+        elif name in top:
+            budget = replace(budget, **{name: value})
+        else:
+            raise ValueError(f"unknown AllGamesBudget field {name!r}: choose one of {sorted(top)} or bc.<field>")
+    return budget
+
+
+def probe(
+    variant: str, seed: int, action_type: str, base: str, settings: list[str], data_dir: str | None = None
+) -> dict:
+    """One probe run (a sweep job: its arguments are its cache key)."""
+    import torch
+
+    torch.set_num_threads(1)
+    budget = apply_settings(BUDGETS[base], settings)
+    return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir)
+
+
+def summary(result: dict) -> str:
+    """The lines ``main`` prints for one run."""
+    bc_loss = [h["train_loss"] for h in result["history"] if h["phase"] == "bc"][-1]
+    head = f"seed {result['seed']}: final BC loss {bc_loss:.3f} nats a step, {result['cpu_s']:.0f} CPU-s"
+    lines = [head]
+    for row in ("bc", "dagger", "heldout", "dagger_heldout"):
+        if row in result:
+            cells = ", ".join(f"{g} {100 * v['success_rate']:.1f}% {v['ratio']:.2f}x" for g, v in result[row].items())
+            lines.append(f"  {row}: {cells}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--set", dest="settings", action="append", default=[], metavar="[bc.]FIELD=VALUE")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--variant", default="film", help=f"one of {list(VARIANTS)}")
+    p.add_argument("--action-type", default="discrete", help=f"one of {list(ACTION_TYPES)}")
+    p.add_argument("--budget", default="full", help=f"the budget changed, one of {sorted(BUDGETS)}")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--out", type=Path, default=RUNS / "probes" / "all_games", help="the sweep cache")
+    p.add_argument("--data-dir", default=None, help="the expert demonstrations' cache (default: data/)")
+    args = p.parse_args(argv)
+    if args.variant not in VARIANTS:
+        p.error(f"unknown --variant {args.variant!r}: choose one of {list(VARIANTS)}")
+    if args.action_type not in ACTION_TYPES:
+        p.error(f"unknown --action-type {args.action_type!r}: choose one of {list(ACTION_TYPES)}")
+    if args.budget not in BUDGETS:
+        p.error(f"unknown --budget {args.budget!r}: choose one of {sorted(BUDGETS)}")
+    try:
+        budget = apply_settings(BUDGETS[args.budget], args.settings)
+    except (TypeError, ValueError) as e:
+        p.error(str(e))
+    data_dir = None if args.data_dir is None else str(Path(args.data_dir).resolve())
+    jobs = [dict(variant=args.variant, seed=s, action_type=args.action_type, base=args.budget, settings=args.settings,
+                 data_dir=data_dir) for s in args.seeds]  # fmt: skip
+    desc = f"{args.variant} {args.action_type} {' '.join(args.settings) or '(as notebook 08)'}"
+    results = run_sweep(probe, jobs, cache_dir=args.out, workers=args.workers, desc=desc,
+                        context={"budget": asdict(budget)})  # fmt: skip
+    print(desc)
+    for r in results:
+        print(summary(r))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
