@@ -356,11 +356,26 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     p.add_argument("--check", action="store_true", help=f"exit 1 if the ratio is above {TARGET_RATIO}")
     p.add_argument(
+        "--ppo-minibatches",
+        type=int,
+        nargs="+",
+        default=[],
+        metavar="N",
+        help="also time the keypoint GAIL+PPO row with these PPO minibatch sizes (notebook 07: 256), on the first "
+        "thread count, under keypoint_ppo_by_minibatch: what fewer, larger updates would buy (not the issue's row)",
+    )
+    p.add_argument(
         "--only-keypoint-ppo",
         action="store_true",
         help="measure only the keypoint GAIL+PPO row (benchmarks/keypoint_ppo.py) and update its keys in --out",
     )
-    return p.parse_args(argv)
+    args = p.parse_args(argv)
+    for size in args.ppo_minibatches:  # before any work starts
+        try:
+            keypoint_ppo.with_minibatch(size)
+        except ValueError as e:
+            p.error(f"--ppo-minibatches: {e}")
+    return args
 
 
 def bench_threads(threads: int, expert, args: argparse.Namespace) -> dict:
@@ -430,11 +445,17 @@ def keypoint_ppo_keys(args: argparse.Namespace) -> dict:
         f"steps/s on the machine (each run {', '.join(f'{v:.0f}' for v in side['per_run_steps_per_s'])})",
         flush=True,
     )
+    by_minibatch = {}
+    for size in args.ppo_minibatches:
+        row = keypoint_ppo.measure(args.threads[0], args.repeats + 2, seed=args.seed, expert_trajectories=demos,
+                                   minibatch_size=size) | {"cpu": cpu_model()}  # fmt: skip
+        print(f"PPO minibatch {size}: " + keypoint_ppo.line(row), flush=True)
+        by_minibatch[str(size)] = row
     return {
         "keypoint_ppo_steps_per_s": rows[str(args.threads[0])]["steps_per_s"],  # one run, the row
         "keypoint_ppo": rows,
         "keypoint_ppo_side_by_side": side,
-    }
+    } | ({"keypoint_ppo_by_minibatch": by_minibatch} if by_minibatch else {})
 
 
 def main(argv: list[str] | None = None) -> int:

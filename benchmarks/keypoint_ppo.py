@@ -19,6 +19,7 @@ import multiprocessing
 import os
 import statistics
 import time
+from dataclasses import replace
 
 import torch
 
@@ -45,21 +46,45 @@ CONFIG = GAILConfig(
 PHASES = ("rollout_s", "critic_s", "reward_s", "policy_s")
 
 
-def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectories: int = 100, barrier=None) -> dict:
+def with_minibatch(minibatch_size: int | None) -> GAILConfig:
+    """``CONFIG``, or ``CONFIG`` with PPO's minibatch size changed (``None``: as it is; a
+    size must divide the 2048 policy steps of an iteration)."""
+    if minibatch_size is None:
+        return CONFIG
+    steps = CONFIG.num_envs * CONFIG.n_steps
+    if isinstance(minibatch_size, bool) or not isinstance(minibatch_size, int) or minibatch_size < 1:
+        raise ValueError(f"minibatch_size must be a positive integer, got {minibatch_size!r}")
+    if steps % minibatch_size:
+        raise ValueError(f"minibatch_size must divide the {steps} policy steps of an iteration, got {minibatch_size}")
+    return replace(CONFIG, ppo=replace(CONFIG.ppo, minibatch_size=minibatch_size))
+
+
+def measure(
+    threads: int,
+    repeats: int = 5,
+    *,
+    seed: int = 0,
+    expert_trajectories: int = 100,
+    barrier=None,
+    minibatch_size: int | None = None,
+) -> dict:
     """Time ``repeats`` whole iterations of ``CONFIG`` on ``threads`` torch threads.
     ``barrier`` (a ``multiprocessing`` barrier): wait on it after the warm-up iteration, so
-    that runs in several processes time their iterations side by side."""
+    that runs in several processes time their iterations side by side. ``minibatch_size``:
+    PPO's minibatch instead of ``CONFIG``'s 256 (``with_minibatch``; fewer, larger
+    updates, a different optimiser from the one notebook 07 runs)."""
+    config = with_minibatch(minibatch_size)
     torch.set_num_threads(threads)
     expert = generate_dataset(1, expert_trajectories, obs_type="image", action_type="discrete", seed=seed)
-    venv = make_env(CONFIG)
+    venv = make_env(config)
     try:
-        models = build_models(CONFIG, venv.single_observation_space.shape, seed=seed)
+        models = build_models(config, venv.single_observation_space.shape, seed=seed)
         expert = prepared_expert(models.policy.encoder, expert)  # once, as train_gail does
         state = start_rollout(venv, seed)
         rows = []
         for i in range(repeats + 1):
             start = time.perf_counter()
-            row, state = gail_step(models, venv, state, expert, CONFIG, iteration=i, seed=seed)
+            row, state = gail_step(models, venv, state, expert, config, iteration=i, seed=seed)
             row["wall_s"] = time.perf_counter() - start
             row["load_1min"] = os.getloadavg()[0]
             if i:  # iteration 0 warms up allocator and autograd
@@ -70,7 +95,7 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
         window = time.monotonic() - window_start if barrier is not None else None
     finally:
         venv.close()
-    steps = CONFIG.num_envs * CONFIG.n_steps
+    steps = config.num_envs * config.n_steps
     wall = statistics.median(r["wall_s"] for r in rows)
     return {
         "steps_per_s": steps / wall,
@@ -82,6 +107,7 @@ def measure(threads: int, repeats: int = 5, *, seed: int = 0, expert_trajectorie
         "phases_s": {p: statistics.median(r[p] for r in rows) for p in PHASES},
         "load_1min": [r["load_1min"] for r in rows],
         "config": "benchmarks/keypoint_ppo.py: CONFIG",
+        "ppo_minibatch_size": config.ppo.minibatch_size,
     } | ({} if window is None else {"timed_window_s": window, "timed_steps": steps * len(rows)})
 
 

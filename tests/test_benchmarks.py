@@ -7,6 +7,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -55,6 +57,8 @@ def test_bench_train_writes_its_json(tmp_path):
         "0",
         "--kernel-max-batch",
         "64",
+        "--ppo-minibatches",
+        "1024",
         "--out",
         str(out),
     ]
@@ -90,6 +94,9 @@ def test_bench_train_writes_its_json(tmp_path):
     row = data["keypoint_ppo"]["1"]
     assert data["keypoint_ppo_steps_per_s"] == row["steps_per_s"] > 0
     assert row["steps_per_s"] == row["steps_per_iteration"] / row["iteration_s"]
+    assert row["ppo_minibatch_size"] == 256  # notebook 07's
+    larger = data["keypoint_ppo_by_minibatch"]["1024"]  # what fewer, larger updates would buy, beside it
+    assert larger["ppo_minibatch_size"] == 1024 and larger["steps_per_s"] > 0 and larger["torch_threads"] == 1
     side = data["keypoint_ppo_side_by_side"]  # one single-thread run per core, timed together
     assert side["processes"] == len(os.sched_getaffinity(0)) == len(side["per_run_steps_per_s"])
     assert side["steps_per_s"] > 0 and all(v > 0 for v in side["per_run_steps_per_s"])
@@ -129,3 +136,11 @@ def test_bench_budget_builds_the_paper_configs_and_its_json_adds_up():
     for row in notebooks.values():
         walls = row["wall_hours_on_workers"]
         assert row["cpu_hours"] > 0 and all(0 < w <= row["cpu_hours"] + 1e-12 for w in walls.values())
+
+
+@pytest.mark.parametrize("size,match", [("300", "must divide the 2048 policy steps"), ("0", "positive integer")])
+def test_bench_train_rejects_a_bad_minibatch_size_before_any_work(tmp_path, size, match):
+    out = tmp_path / "train.json"
+    cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_train.py"), "--ppo-minibatches", size, "--out", str(out)]
+    res = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and match in res.stderr and not out.exists()
