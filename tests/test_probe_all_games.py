@@ -37,10 +37,14 @@ def test_a_bad_setting_is_a_clear_error(setting, match):
         tool.apply_settings(BUDGETS["quick"], [setting])
 
 
-def test_the_command_rejects_a_bad_setting_before_any_run(tmp_path):
-    cmd = [sys.executable, str(ROOT / "tools" / "probe_all_games.py"), "--set", "bc.nope=1", "--out", str(tmp_path)]
+@pytest.mark.parametrize(
+    "args,match",
+    [(["--set", "bc.nope=1"], "unknown MissionBCConfig field 'nope'"), (["--workers", "0"], "--workers must be >= 1")],
+)
+def test_the_command_rejects_bad_input_before_any_run(tmp_path, args, match):
+    cmd = [sys.executable, str(ROOT / "tools" / "probe_all_games.py"), *args, "--out", str(tmp_path)]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-    assert out.returncode == 2 and "unknown MissionBCConfig field 'nope'" in out.stderr
+    assert out.returncode == 2 and match in out.stderr
     assert not any(tmp_path.iterdir())
 
 

@@ -91,12 +91,19 @@ def summary(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--set", dest="settings", action="append", default=[], metavar="[bc.]FIELD=VALUE")
-    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument(
+        "--set",
+        dest="settings",
+        action="append",
+        default=[],
+        metavar="[bc.]FIELD=VALUE",
+        help="change a budget field (bc.FIELD: a MissionBCConfig field); repeat for several",
+    )
+    p.add_argument("--seeds", type=int, nargs="+", default=[0], help="notebook 08's seeds to run (default: 0)")
     p.add_argument("--variant", default="film", help=f"one of {list(VARIANTS)}")
     p.add_argument("--action-type", default="discrete", help=f"one of {list(ACTION_TYPES)}")
     p.add_argument("--budget", default="full", help=f"the budget changed, one of {sorted(BUDGETS)}")
-    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--workers", type=int, default=2, help="processes, one run and one torch thread each")
     p.add_argument("--out", type=Path, default=RUNS / "probes" / "all_games", help="the sweep cache")
     p.add_argument("--data-dir", default=None, help="the expert demonstrations' cache (default: data/)")
     args = p.parse_args(argv)
@@ -104,6 +111,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unknown --variant {args.variant!r}: choose one of {list(VARIANTS)}")
     if args.action_type not in ACTION_TYPES:
         p.error(f"unknown --action-type {args.action_type!r}: choose one of {list(ACTION_TYPES)}")
+    if args.workers < 1:
+        p.error(f"--workers must be >= 1, got {args.workers}")
     if args.budget not in BUDGETS:
         p.error(f"unknown --budget {args.budget!r}: choose one of {sorted(BUDGETS)}")
     try:
