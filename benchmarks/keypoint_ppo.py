@@ -48,15 +48,15 @@ PHASES = ("rollout_s", "critic_s", "reward_s", "policy_s")
 
 def with_minibatch(minibatch_size: int | None) -> GAILConfig:
     """``CONFIG``, or ``CONFIG`` with PPO's minibatch size changed (``None``: as it is; a
-    size must divide the 2048 policy steps of an iteration)."""
+    size must divide the 2048 policy steps of an iteration; ``PPOConfig`` checks that it is
+    a positive integer)."""
     if minibatch_size is None:
         return CONFIG
-    steps = CONFIG.num_envs * CONFIG.n_steps
-    if isinstance(minibatch_size, bool) or not isinstance(minibatch_size, int) or minibatch_size < 1:
-        raise ValueError(f"minibatch_size must be a positive integer, got {minibatch_size!r}")
+    config = replace(CONFIG, ppo=replace(CONFIG.ppo, minibatch_size=minibatch_size))
+    steps = config.num_envs * config.n_steps
     if steps % minibatch_size:
         raise ValueError(f"minibatch_size must divide the {steps} policy steps of an iteration, got {minibatch_size}")
-    return replace(CONFIG, ppo=replace(CONFIG.ppo, minibatch_size=minibatch_size))
+    return config
 
 
 def measure(
