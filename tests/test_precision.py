@@ -30,6 +30,7 @@ TINY = GAILConfig(
     precision="bf16",
     wgan=WGANConfig(warmup_iters=3, warmup_decrement=1, warmup_iterations=2, critic_iters=2, batch_size=32),
     gan=GANConfig(batch_size=32, steps=2),
+    trpo=TRPOConfig(cg_iters=3, value_epochs=1),  # the claims below do not need a full TRPO step
 )
 VARIANTS = {
     "wgan-trpo": TINY,
