@@ -1,0 +1,97 @@
+"""tools/detours.py: an agent's extra moves, leg by leg. The discrete expert takes no extra
+move on any leg; a walk with a known detour is charged exactly that detour; a random
+walker detours; the command runs a saved notebook-08 policy and refuses bad input."""
+
+from __future__ import annotations
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from visgail import paths
+from visgail.env.games import get_game
+from visgail.learn.evaluate import EnvPolicy, expert_policy
+from visgail.studies.all_games import run_all_games
+
+spec = importlib.util.spec_from_file_location("detours", paths.ROOT / "tools" / "detours.py")
+detours = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(detours)
+
+
+class RandomMoves(EnvPolicy):
+    def __init__(self) -> None:
+        self.rng = np.random.default_rng(0)
+
+    def act(self, env, index):
+        return self.rng.integers(0, 4, len(index))
+
+
+def _walk(a, b):
+    """Cells stood on before each move of an x-then-y walk from ``a`` to ``b``."""
+    (x, y), out = a, []
+    while (x, y) != tuple(b):
+        out.append((x, y))
+        x, y = (x + np.sign(b[0] - x), y) if x != b[0] else (x, y + np.sign(b[1] - y))
+    return out
+
+
+@pytest.mark.parametrize("game", [2, 4])
+def test_the_discrete_expert_takes_no_extra_move_on_any_leg(game):
+    seeds = detours.layout_list(game, 40, "fresh", 0)
+    s = detours.detours(expert_policy(seed=0), game, seeds, action_type="discrete")
+    assert s["success"] == 1.0 and s["steps"] == s["fewest"]
+    parts = [s] if game == 2 else [s["red"], s["green"]]
+    assert all(leg["extra"] == 0.0 and leg["detours"] == 0.0 for part in parts for leg in part["legs"])
+    if game == 4:
+        assert s["red"]["n"] + s["green"]["n"] == 40 and len(s["red"]["legs"]) == 2 and len(s["green"]["legs"]) == 1
+
+
+def test_a_known_detour_is_charged_to_its_leg():
+    layout = get_game(2).sample(np.random.default_rng(3))
+    wp1, wp2 = (tuple(int(v) for v in c) for c in layout.waypoints)
+    ys, xs = np.nonzero(layout.region)
+    goal = (int(xs[0]), int(ys[0]))
+    side = (wp1[0] + (1 if wp1[0] < 9 else -1), wp1[1])  # from the first waypoint one cell aside first
+    first = _walk(layout.agent, wp1)
+    path = first + [wp1] + _walk(side, wp2) + _walk(wp2, goal)
+    assert 1 + detours._manhattan(side, wp2) - detours._manhattan(wp1, wp2) == 2  # on this layout: away from wp2
+    assert detours.leg_extras(layout, path, len(path), True) == [0, 2, 0]
+    assert detours.leg_extras(layout, path, len(path) + 3, True) == [0, 2, 3]  # 3 moves more at the end
+    assert detours.leg_extras(layout, first, 300, False) == [None, None, None]  # never reached the waypoint
+    assert detours.leg_extras(layout, first + [wp1], 300, False) == [0, None, None]
+
+
+def test_a_random_walk_detours_on_the_first_leg():
+    s = detours.detours(RandomMoves(), 2, detours.layout_list(2, 30, "fresh", 0), action_type="discrete")
+    assert s["legs"][0]["extra"] > 10 and s["legs"][0]["detours"] > 0.5 and s["steps"] > s["fewest"]
+
+
+def test_training_layouts_are_the_demonstrations(tmp_path):
+    """``--layouts train`` draws seed s's demonstration layouts: the first non-held-out ones from s * 1000."""
+    assert detours.layout_list(2, 500, "train", 1) == detours.layout_seeds(2, 100, start=1000, heldout=False)
+    assert detours.layout_list(4, 5, "train", 0) == [0, 1, 2, 3, 4]  # no held-out mission in Game 4
+
+
+def test_the_command_runs_a_saved_policy(tmp_path, capsys, one_thread):
+    run_all_games("concat", 0, budget="quick", games=(2, 4), data_dir=str(tmp_path / "data"), save_dir=str(tmp_path))
+    assert detours.main([str(tmp_path / "bc.pt"), "--n", "4", "--greedy", "--expert"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("(most likely action)") == 2 and "red episodes on Goal0 before the corner" in out
+    assert "expert (discrete): n 4, success 100.0%" in out
+
+
+@pytest.mark.parametrize(
+    "args,match",
+    [
+        ([], "give at least one weights file or --expert"),
+        (["--expert", "--games", "12"], r"unknown games \[12\]"),
+        (["--expert", "--n", "0"], "--n must be a positive integer"),
+        (["--expert", "--seed", "-1"], "--seed must be >= 0"),
+        (["nope.pt"], "nope.pt is not a file"),
+    ],
+)
+def test_bad_input_is_refused_before_any_run(args, match, capsys):
+    with pytest.raises(SystemExit) as e:
+        detours.main(args)
+    assert e.value.code == 2 and match.replace("\\", "") in capsys.readouterr().err.replace("\\", "")

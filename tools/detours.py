@@ -1,0 +1,191 @@
+"""Where does an agent's extra walking go? Its steps beyond the fewest, leg by leg.
+
+    python tools/detours.py runs/08_all_games_from_pixels_and_text/runs/full/film_discrete/seed0/bc.pt [...]
+        [--games 2 4] [--n 500] [--layouts fresh|train --seed S] [--greedy] [--expert]
+
+Every game's target is an ordered list of waypoints, then a region
+(``visgail.env.games``). On each layout a policy runs one episode (the 300-step cap,
+sampled actions from seed 0, and with ``--greedy`` also the most likely action); its
+path is cut where it first stands on each waypoint in turn, and each *leg* (start to
+waypoint 1, ..., last waypoint to the region) is measured against that leg's fewest
+discrete moves (the Manhattan distance; ``Layout.optimal_moves`` is their sum). Printed per
+policy and game: success, mean steps, the fewest moves, and per leg its mean extra moves
+and the share of episodes with more than ``DETOUR`` extra (failed episodes count up to
+the leg they did not finish). Game 4 (the indicator: red means the far corner first) is
+also split by the indicator's colour, with the red episodes that stepped on Goal0 before
+the corner (the wrong plan, repaired by walking on).
+
+``--layouts fresh``: notebook 08's evaluation layouts (``layout_seeds`` from
+``EVAL_SEED``, held-out missions excluded); ``--layouts train``: the layouts of seed
+``--seed``'s demonstrations (the first ``--n``, at most 100, of ``demonstrations``'s draw).
+``--expert``: the noisy expert on the same layouts, the yardstick of notebook 08's ratios.
+Each path is a ``bc.pt`` or ``dagger.pt`` that ``run_all_games(..., save_dir=...)`` wrote;
+it runs with the moves it was trained on.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from visgail.env.constants import ACTION_TYPES, Obj
+from visgail.env.expert import find_world
+from visgail.env.games import GAME_CLASSES, Layout
+from visgail.env.world import cell_of
+from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
+from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.studies.all_games import DEMO_SEED_STRIDE, EVAL_SEED, layout_seeds, load_mission_policy
+
+DETOUR: int = 4
+"""Extra moves on a leg above which it counts as a detour."""
+LAYOUTS: tuple[str, ...] = ("fresh", "train")
+
+
+class PathRecorder(EnvPolicy):
+    """Wraps an ``EnvPolicy`` and records, per world, the layout it started from and the
+    cells its agent stood on before each move (so the last cell, in the region, is not
+    seen: the episode ended on it)."""
+
+    def __init__(self, policy: EnvPolicy, n: int) -> None:
+        self.policy = policy
+        self.layouts: list[Layout | None] = [None] * n
+        self.paths: list[list[tuple[int, int]]] = [[] for _ in range(n)]
+
+    def act(self, env: Any, index: np.ndarray) -> np.ndarray:
+        world = find_world(env)
+        for i, cell in zip(index, cell_of(world.agent[index])):
+            if self.layouts[i] is None:  # the batch resets a finished world at once: keep the first
+                self.layouts[i] = world.layouts[i]
+            self.paths[i].append((int(cell[0]), int(cell[1])))
+        return self.policy.act(env, index)
+
+
+def _manhattan(a, b) -> int:
+    return abs(int(a[0]) - int(b[0])) + abs(int(a[1]) - int(b[1]))
+
+
+def leg_extras(layout: Layout, path: list[tuple[int, int]], steps: int, success: bool) -> list[int | None]:
+    """Extra moves of each leg (one per waypoint, then the region's): the moves it took
+    minus its fewest; None for legs a failed episode did not finish."""
+    ys, xs = np.nonzero(layout.region)
+    region = list(zip(xs.tolist(), ys.tolist()))
+    out: list[int | None] = []
+    t, here = 0, layout.agent
+    for wp in layout.waypoints:
+        arrive = next((j for j in range(t, len(path)) if path[j] == tuple(wp)), None)
+        if arrive is None:
+            return out + [None] * (len(layout.waypoints) + 1 - len(out))
+        out.append(arrive - t - _manhattan(here, wp))
+        t, here = arrive, wp
+    out.append(steps - t - min(_manhattan(here, c) for c in region) if success else None)
+    return out
+
+
+def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str) -> dict[str, Any]:
+    """``policy`` for one episode on each layout ``seeds`` of ``game``: ``success``,
+    ``steps`` and ``fewest`` (means), ``legs`` (per leg: ``extra``, its mean over the
+    episodes that finished it, and ``detours``, the share of those with more than
+    ``DETOUR``), and for Game 4 ``red`` / ``green`` (the same by the indicator's colour)
+    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner)."""
+    rec = PathRecorder(policy, len(seeds))
+    res = evaluate(rec, game, len(seeds), obs_type="image", action_type=action_type, seed=seeds)
+    runs = zip(rec.layouts, rec.paths, res.steps, res.successes)
+    legs = [leg_extras(lay, path, int(steps), bool(ok)) for lay, path, steps, ok in runs]
+
+    def summary(rows: list[int]) -> dict[str, Any]:
+        per_leg = []  # legs line up only where every layout has as many waypoints (not Game 4's)
+        for k in range(len(legs[rows[0]]) if rows and len({len(legs[i]) for i in rows}) == 1 else 0):
+            done = [legs[i][k] for i in rows if legs[i][k] is not None]
+            per_leg.append({"extra": float(np.mean(done)) if done else None,
+                            "detours": float(np.mean(np.array(done) > DETOUR)) if done else None})  # fmt: skip
+        return {
+            "n": len(rows),
+            "success": float(res.successes[rows].mean()),
+            "steps": float(res.steps[rows].mean()),
+            "fewest": float(np.mean([rec.layouts[i].optimal_moves() for i in rows])),
+            "legs": per_leg,
+        }
+
+    out = summary(list(range(len(seeds))))
+    if game == 4:
+        red = [i for i, lay in enumerate(rec.layouts) if any(o is Obj.INDICATOR_RED for o, _, _ in lay.objects)]
+        green = [i for i in range(len(seeds)) if i not in set(red)]
+        out["red"], out["green"] = summary(red), summary(green)
+        out["red_goal_first"] = sum(_goal_before_corner(rec.layouts[i], rec.paths[i]) for i in red)
+    return out
+
+
+def _goal_before_corner(layout: Layout, path: list[tuple[int, int]]) -> bool:
+    goal = next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
+    corner = tuple(layout.waypoints[0])
+    until = path.index(corner) if corner in path else len(path)
+    return goal in path[:until]
+
+
+def layout_list(game: int, n: int, layouts: str, seed: int) -> list[int]:
+    """The layout seeds of ``--layouts`` (see the module docstring)."""
+    if layouts == "train":
+        return layout_seeds(game, min(n, 100), start=seed * DEMO_SEED_STRIDE, heldout=False)
+    return layout_seeds(game, n, start=EVAL_SEED, heldout=False)
+
+
+def _line(name: str, s: dict[str, Any]) -> str:
+    legs = (
+        ", ".join(
+            "-" if leg["extra"] is None else f"{leg['extra']:+.2f} ({100 * leg['detours']:.0f}%)" for leg in s["legs"]
+        )
+        or "by colour below"
+    )
+    return (f"{name}: n {s['n']}, success {100 * s['success']:.1f}%, {s['steps']:.2f} steps (fewest "
+            f"{s['fewest']:.2f}); extra moves per leg (share over {DETOUR}): {legs}")  # fmt: skip
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("weights", type=Path, nargs="*", help="bc.pt or dagger.pt files of notebook 08's runs")
+    parser.add_argument("--games", type=int, nargs="+", default=[2, 4], help="games (default 2 4)")
+    parser.add_argument("--n", type=int, default=500, help="layouts per game (default 500; train: at most 100)")
+    parser.add_argument("--layouts", choices=LAYOUTS, default="fresh", help="fresh layouts or a seed's demonstrations'")
+    parser.add_argument("--seed", type=int, default=0, help="with --layouts train: whose demonstrations (default 0)")
+    parser.add_argument("--greedy", action="store_true", help="also with the most likely action instead of a sample")
+    parser.add_argument("--expert", action="store_true", help="also the noisy expert")
+    parser.add_argument("--action-type", choices=ACTION_TYPES, default="discrete", help="the expert's moves")
+    args = parser.parse_args(argv)
+    if not args.weights and not args.expert:
+        parser.error("give at least one weights file or --expert")
+    if args.n < 1:
+        parser.error(f"--n must be a positive integer, got {args.n}")
+    bad = [g for g in args.games if g not in GAME_CLASSES]
+    if bad:
+        parser.error(f"unknown games {bad}: choose from {sorted(GAME_CLASSES)}")
+    if args.seed < 0:
+        parser.error(f"--seed must be >= 0, got {args.seed}")
+    rows = [("expert", lambda: expert_policy(seed=0), args.action_type)] if args.expert else []
+    for path in args.weights:
+        if not path.is_file():
+            parser.error(f"{path} is not a file")
+        policy = load_mission_policy(path)
+        kind = "discrete" if policy.discrete else "continuous"
+        rows.append((str(path), lambda p=policy: MissionEnvPolicy(p, seed=0), kind))
+        if args.greedy:
+            greedy = lambda p=policy: MissionEnvPolicy(p, deterministic=True)  # noqa: E731
+            rows.append((f"{path} (most likely action)", greedy, kind))
+    for game in args.games:
+        seeds = layout_list(game, args.n, args.layouts, args.seed)
+        print(f"Game {game}, {args.layouts} layouts" + (f" of seed {args.seed}" if args.layouts == "train" else ""))
+        for name, make, action_type in rows:
+            s = detours(make(), game, seeds, action_type=action_type)
+            print("  " + _line(f"{name} ({action_type})", s))
+            if game == 4:
+                for colour in ("red", "green"):
+                    print("    " + _line(colour, s[colour]))
+                print(f"    red episodes on Goal0 before the corner: {s['red_goal_first']} of {s['red']['n']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
