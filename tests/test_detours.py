@@ -67,7 +67,21 @@ def test_a_random_walk_detours_on_the_first_leg():
     assert s["legs"][0]["extra"] > 10 and s["legs"][0]["detours"] > 0.5 and s["steps"] > s["fewest"]
 
 
-def test_training_layouts_are_the_demonstrations(tmp_path):
+def test_a_colour_without_layouts_is_reported_as_empty():
+    seeds = [s for s in range(40) if not _red(s)][:3]  # green layouts only
+    s = detours.detours(expert_policy(seed=0), 4, seeds, action_type="discrete")
+    assert s["red"]["n"] == 0 and s["red"]["legs"] == [] and s["green"]["n"] == 3 and s["red_goal_first"] == 0
+    assert detours._line("red", s["red"]) == "red: no layout"
+
+
+def _red(seed: int) -> bool:
+    from gymnasium.utils import seeding
+
+    layout = get_game(4).sample(seeding.np_random(seed)[0])
+    return any(o.name == "INDICATOR_RED" for o, _, _ in layout.objects)
+
+
+def test_training_layouts_are_the_demonstrations():
     """``--layouts train`` draws seed s's demonstration layouts: the first non-held-out ones from s * 1000."""
     assert detours.layout_list(2, 500, "train", 1) == detours.layout_seeds(2, 100, start=1000, heldout=False)
     assert detours.layout_list(4, 5, "train", 0) == [0, 1, 2, 3, 4]  # no held-out mission in Game 4

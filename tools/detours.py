@@ -97,6 +97,8 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
     legs = [leg_extras(lay, path, int(steps), bool(ok)) for lay, path, steps, ok in runs]
 
     def summary(rows: list[int]) -> dict[str, Any]:
+        if not rows:  # e.g. no red layout among a few
+            return {"n": 0, "success": None, "steps": None, "fewest": None, "legs": []}
         per_leg = []  # legs line up only where every layout has as many waypoints (not Game 4's)
         for k in range(len(legs[rows[0]]) if rows and len({len(legs[i]) for i in rows}) == 1 else 0):
             done = [legs[i][k] for i in rows if legs[i][k] is not None]
@@ -113,7 +115,7 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
     out = summary(list(range(len(seeds))))
     if game == 4:
         red = [i for i, lay in enumerate(rec.layouts) if any(o is Obj.INDICATOR_RED for o, _, _ in lay.objects)]
-        green = [i for i in range(len(seeds)) if i not in set(red)]
+        green = sorted(set(range(len(seeds))) - set(red))
         out["red"], out["green"] = summary(red), summary(green)
         out["red_goal_first"] = sum(_goal_before_corner(rec.layouts[i], rec.paths[i]) for i in red)
     return out
@@ -134,6 +136,8 @@ def layout_list(game: int, n: int, layouts: str, seed: int) -> list[int]:
 
 
 def _line(name: str, s: dict[str, Any]) -> str:
+    if not s["n"]:
+        return f"{name}: no layout"
     legs = (
         ", ".join(
             "-" if leg["extra"] is None else f"{leg['extra']:+.2f} ({100 * leg['detours']:.0f}%)" for leg in s["legs"]
