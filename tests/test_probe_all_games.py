@@ -1,14 +1,16 @@
-"""tools/probe_all_games.py: notebook 08's agent with budget fields changed, resumable."""
+"""tools/probe_all_games.py: notebook 08's agent with budget or network fields changed, resumable."""
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
-from visgail.studies.all_games import BUDGETS
+from visgail.studies.all_games import BUDGETS, VARIANTS, run_all_games
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
@@ -28,7 +30,7 @@ def test_settings_change_the_named_fields_and_nothing_else():
     [
         ("bc.tbtt=64", "unknown MissionBCConfig field 'tbtt': choose one of .*'tbptt'"),
         ("epochs=3", "unknown AllGamesBudget field 'epochs': choose one of .*or bc.<field>"),
-        ("tbptt", "--set takes FIELD=VALUE or bc.FIELD=VALUE, got 'tbptt'"),
+        ("tbptt", "--set takes FIELD=VALUE, bc.FIELD=VALUE or policy.FIELD=VALUE, got 'tbptt'"),
         ("bc.tbptt=0", "tbptt must be a positive integer, got 0"),
     ],
 )
@@ -37,9 +39,42 @@ def test_a_bad_setting_is_a_clear_error(setting, match):
         tool.apply_settings(BUDGETS["quick"], [setting])
 
 
+def test_policy_settings_change_the_variants_network_and_nothing_else():
+    settings = ["policy.memory=32", "bc.tbptt=64", "policy.conditioning=concat", "policy.frame_context=false"]
+    config = tool.policy_config("film", settings)
+    assert config == replace(VARIANTS["film"], memory=32, conditioning="concat", frame_context=False)
+    assert tool.apply_settings(BUDGETS["full"], settings) == replace(
+        BUDGETS["full"], bc=replace(BUDGETS["full"].bc, tbptt=64)
+    )
+    assert tool.policy_config("no_memory", ["bc.tbptt=64"]) is None  # the variant's own network
+    assert tool.policy_config("no_memory", ["policy.keypoints=8"]) == replace(VARIANTS["no_memory"], keypoints=8)
+
+
+@pytest.mark.parametrize(
+    "setting,match",
+    [
+        ("policy.memry=32", "unknown MissionPolicyConfig field 'memry': choose one of .*'memory'"),
+        ("policy.keypoints=0", "keypoints must be >= 1, got 0"),
+        ("policy.conditioning=attention", "unknown conditioning 'attention'"),
+    ],
+)
+def test_a_bad_policy_setting_is_a_clear_error(setting, match):
+    with pytest.raises(ValueError, match=match):
+        tool.policy_config("film", [setting])
+
+
+def test_run_all_games_refuses_a_foreign_policy_config():
+    with pytest.raises(ValueError, match="policy_config must be a MissionPolicyConfig or None, got dict"):
+        run_all_games("film", 0, budget="quick", policy_config={"memory": 32})
+
+
 @pytest.mark.parametrize(
     "args,match",
-    [(["--set", "bc.nope=1"], "unknown MissionBCConfig field 'nope'"), (["--workers", "0"], "--workers must be >= 1")],
+    [
+        (["--set", "policy.nope=1"], "unknown MissionPolicyConfig field 'nope'"),
+        (["--set", "bc.nope=1"], "unknown MissionBCConfig field 'nope'"),
+        (["--workers", "0"], "--workers must be >= 1"),
+    ],
 )
 def test_the_command_rejects_bad_input_before_any_run(tmp_path, args, match):
     cmd = [sys.executable, str(ROOT / "tools" / "probe_all_games.py"), *args, "--out", str(tmp_path)]
@@ -49,8 +84,8 @@ def test_the_command_rejects_bad_input_before_any_run(tmp_path, args, match):
 
 
 def test_a_quick_probe_prints_every_game_and_resumes_from_its_cache(tmp_path, capsys, one_thread):
-    argv = ["--budget", "quick", "--set", "bc.tbptt=2", "--workers", "1", "--out", str(tmp_path / "cache"),
-            "--data-dir", str(tmp_path / "data")]  # fmt: skip
+    argv = ["--budget", "quick", "--set", "bc.tbptt=2", "--set", "policy.memory=4", "--workers", "1",
+            "--out", str(tmp_path / "cache"), "--data-dir", str(tmp_path / "data")]  # fmt: skip
     assert tool.main(argv) == 0
     first = capsys.readouterr().out
     assert "seed 0: final BC loss" in first and "bc.tbptt=2" in first
@@ -59,6 +94,7 @@ def test_a_quick_probe_prints_every_game_and_resumes_from_its_cache(tmp_path, ca
     assert "dagger:" in first and "heldout:" in first  # the film variant's rows
     files = {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.json")}
     assert len(files) == 1
+    assert json.loads(next(iter(files)).read_text())["result"]["config"]["memory"] == 4  # the network changed
     assert tool.main(argv) == 0  # read from the cache, not recomputed
     assert capsys.readouterr().out.split("CPU-s")[0] == first.split("CPU-s")[0]
     assert {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.json")} == files

@@ -1,4 +1,4 @@
-"""Notebook 08's agent with some budget fields changed: a probe, resumable, per seed.
+"""Notebook 08's agent with some budget or network fields changed: a probe, resumable, per seed.
 
     python tools/probe_all_games.py --set bc.tbptt=64 --seeds 0 1
         [--variant film] [--action-type discrete] [--budget full] [--workers 2] [--out DIR] [--data-dir DIR]
@@ -6,7 +6,8 @@
 Runs ``visgail.studies.all_games.run_all_games(variant, seed, action_type=..., budget=B)``
 for each seed, where ``B`` is ``BUDGETS[--budget]`` with each ``--set`` applied:
 ``bc.FIELD=VALUE`` sets a ``MissionBCConfig`` field of its ``bc``, ``FIELD=VALUE`` an
-``AllGamesBudget`` field. VALUE is read as JSON where it parses (``64``, ``0.5``,
+``AllGamesBudget`` field; ``policy.FIELD=VALUE`` a ``MissionPolicyConfig`` field of the
+variant's network (``run_all_games(..., policy_config=...)``). VALUE is read as JSON where it parses (``64``, ``0.5``,
 ``false``, ``["continuous"]``, a list becoming a tuple), else as a string. Without
 ``--set`` it is notebook 08's own run of that variant and seed (the baseline a probe is
 read against: notebook 08 runs seed ``s`` with ``run_all_games(variant, s, ...)``, so the
@@ -29,6 +30,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from visgail.env.constants import ACTION_TYPES
+from visgail.learn.mission_policy import MissionPolicyConfig
 from visgail.paths import RUNS
 from visgail.studies.all_games import BUDGETS, VARIANTS, AllGamesBudget, run_all_games
 from visgail.studies.sweep import run_sweep
@@ -43,17 +45,24 @@ def parse_value(text: str):
     return tuple(value) if isinstance(value, list) else value
 
 
+def _split(setting: str) -> tuple[str, object]:
+    name, sep, text = setting.partition("=")
+    if not sep or not name:
+        raise ValueError(f"--set takes FIELD=VALUE, bc.FIELD=VALUE or policy.FIELD=VALUE, got {setting!r}")
+    return name, parse_value(text)
+
+
 def apply_settings(budget: AllGamesBudget, settings: list[str]) -> AllGamesBudget:
     """``budget`` with each ``"[bc.]FIELD=VALUE"`` of ``settings`` applied (see the module
-    docstring); an unknown field or a malformed setting raises a ``ValueError`` naming it
-    and the allowed fields, and a bad value the dataclass's own ``ValueError``."""
+    docstring; ``policy.`` settings are ``policy_config``'s); an unknown field or a malformed
+    setting raises a ``ValueError`` naming it and the allowed fields, and a bad value the
+    dataclass's own ``ValueError``."""
     top = {f.name for f in fields(AllGamesBudget)} - {"bc"}
     inner = {f.name for f in fields(budget.bc)}
     for setting in settings:
-        name, sep, text = setting.partition("=")
-        if not sep or not name:
-            raise ValueError(f"--set takes FIELD=VALUE or bc.FIELD=VALUE, got {setting!r}")
-        value = parse_value(text)
+        name, value = _split(setting)
+        if name.startswith("policy."):
+            continue
         if name.startswith("bc."):
             field = name[3:]
             if field not in inner:
@@ -62,8 +71,25 @@ def apply_settings(budget: AllGamesBudget, settings: list[str]) -> AllGamesBudge
         elif name in top:
             budget = replace(budget, **{name: value})
         else:
-            raise ValueError(f"unknown AllGamesBudget field {name!r}: choose one of {sorted(top)} or bc.<field>")
+            raise ValueError(
+                f"unknown AllGamesBudget field {name!r}: choose one of {sorted(top)}, or bc.<field> or policy.<field>"
+            )
     return budget
+
+
+def policy_config(variant: str, settings: list[str]) -> MissionPolicyConfig | None:
+    """``VARIANTS[variant]`` with each ``"policy.FIELD=VALUE"`` of ``settings`` applied; None
+    when there is none (the variant's own network). Errors as ``apply_settings``'s."""
+    mine = [_split(s) for s in settings if s.startswith("policy.")]
+    if not mine:
+        return None
+    known, changes = {f.name for f in fields(MissionPolicyConfig)}, {}
+    for name, value in mine:
+        field = name[len("policy.") :]
+        if field not in known:
+            raise ValueError(f"unknown MissionPolicyConfig field {field!r}: choose one of {sorted(known)}")
+        changes[field] = value
+    return replace(VARIANTS[variant], **changes)  # at once: some fields are checked together
 
 
 def probe(
@@ -74,7 +100,8 @@ def probe(
 
     torch.set_num_threads(1)
     budget = apply_settings(BUDGETS[base], settings)
-    return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir)
+    config = policy_config(variant, settings)
+    return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir, policy_config=config)
 
 
 def summary(result: dict) -> str:
@@ -96,8 +123,9 @@ def main(argv: list[str] | None = None) -> int:
         dest="settings",
         action="append",
         default=[],
-        metavar="[bc.]FIELD=VALUE",
-        help="change a budget field (bc.FIELD: a MissionBCConfig field); repeat for several",
+        metavar="[bc.|policy.]FIELD=VALUE",
+        help="change a budget field (bc.FIELD: a MissionBCConfig field; policy.FIELD: the network's "
+        "MissionPolicyConfig field); repeat for several",
     )
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="notebook 08's seeds to run (default: 0)")
     p.add_argument("--variant", default="film", help=f"one of {list(VARIANTS)}")
@@ -117,14 +145,15 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unknown --budget {args.budget!r}: choose one of {sorted(BUDGETS)}")
     try:
         budget = apply_settings(BUDGETS[args.budget], args.settings)
+        config = policy_config(args.variant, args.settings)
     except (TypeError, ValueError) as e:
         p.error(str(e))
     data_dir = None if args.data_dir is None else str(Path(args.data_dir).resolve())
     jobs = [dict(variant=args.variant, seed=s, action_type=args.action_type, base=args.budget, settings=args.settings,
                  data_dir=data_dir) for s in args.seeds]  # fmt: skip
     desc = f"{args.variant} {args.action_type} {' '.join(args.settings) or '(as notebook 08)'}"
-    results = run_sweep(probe, jobs, cache_dir=args.out, workers=args.workers, desc=desc,
-                        context={"budget": asdict(budget)})  # fmt: skip
+    context = {"budget": asdict(budget)} | ({} if config is None else {"policy": asdict(config)})
+    results = run_sweep(probe, jobs, cache_dir=args.out, workers=args.workers, desc=desc, context=context)
     print(desc)
     for r in results:
         print(summary(r))

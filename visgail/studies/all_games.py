@@ -315,6 +315,7 @@ def run_all_games(
     data_dir: str | None = None,
     save_dir: str | None = None,
     progress: bool = False,
+    policy_config: MissionPolicyConfig | None = None,
 ) -> dict:
     """Train one agent of ``variant`` on every game's demonstrations and evaluate it.
 
@@ -323,11 +324,16 @@ def run_all_games(
     ``"film"`` also ``dagger`` and ``dagger_heldout`` (after the DAgger rounds) and
     ``expert_queries`` (DAgger's labels; 0 for the others); ``history`` (per epoch) and
     ``cpu_s``. With ``save_dir``, the BC policy's weights go to ``save_dir/bc.pt`` (and
-    the DAgger policy's to ``dagger.pt``), readable by ``load_mission_policy``."""
+    the DAgger policy's to ``dagger.pt``), readable by ``load_mission_policy``. With
+    ``policy_config``, the network is that instead of ``VARIANTS[variant]`` (a probe's
+    change, ``tools/probe_all_games.py --set policy.FIELD=VALUE``; ``variant`` still
+    decides the DAgger row); notebook 08 leaves it None."""
     if variant not in VARIANTS:
         raise ValueError(f"unknown variant {variant!r}: choose one of {list(VARIANTS)}")
     if action_type not in ACTION_TYPES:
         raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
+    if policy_config is not None and not isinstance(policy_config, MissionPolicyConfig):
+        raise ValueError(f"policy_config must be a MissionPolicyConfig or None, got {type(policy_config).__name__}")
     b = choose_budget(budget, BUDGETS)
     games = tuple(games)
     bad = [g for g in games if g not in GAME_CLASSES]
@@ -336,7 +342,8 @@ def run_all_games(
     start = time.process_time()
     torch.manual_seed(seed)
     rng, gen = np.random.default_rng([seed, 8]), torch.Generator().manual_seed(seed)
-    policy = MissionPolicy(VARIANTS[variant], discrete=action_type == "discrete")
+    config = VARIANTS[variant] if policy_config is None else policy_config
+    policy = MissionPolicy(config, discrete=action_type == "discrete")
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
@@ -351,7 +358,7 @@ def run_all_games(
     total = b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
     with tqdm(total=total, desc=f"{variant} {action_type} seed {seed}", unit="epoch", disable=not progress) as bar:
         train_bc(policy, data, b.bc, epochs=b.bc.epochs, opt=opt, rng=rng, history=history, phase="bc", bar=bar)
-        _save(policy, variant, save_dir, "bc")
+        _save(policy, config, save_dir, "bc")
         out = {
             "bc": evaluate_games(policy, games, b.n_eval, **kw),
             "heldout": evaluate_games(policy, games, b.n_eval, heldout=True, **kw),
@@ -365,7 +372,7 @@ def run_all_games(
                 data = Episodes.concat([data, *new])
                 train_bc(policy, data, b.bc, epochs=b.bc.dagger_epochs, opt=opt, rng=rng, history=history,
                          phase=f"dagger{r + 1}", bar=bar)  # fmt: skip
-            _save(policy, variant, save_dir, "dagger")
+            _save(policy, config, save_dir, "dagger")
             out["dagger"] = evaluate_games(policy, games, b.n_eval, **kw)
             out["dagger_heldout"] = evaluate_games(policy, games, b.n_eval, heldout=True, **kw)
             out["expert_queries"] = int(len(data.actions) - demos)
@@ -373,7 +380,7 @@ def run_all_games(
         "variant": variant,
         "seed": seed,
         "action_type": action_type,
-        "config": asdict(VARIANTS[variant]),
+        "config": asdict(config),
         "budget": asdict(b),
         **out,
         "history": history,
@@ -381,11 +388,11 @@ def run_all_games(
     }
 
 
-def _save(policy: MissionPolicy, variant: str, save_dir: str | None, name: str) -> None:
+def _save(policy: MissionPolicy, config: MissionPolicyConfig, save_dir: str | None, name: str) -> None:
     if save_dir is not None:
         Path(save_dir).mkdir(parents=True, exist_ok=True)
         state = {"state_dict": policy.state_dict(), "discrete": policy.discrete}
-        save_checkpoint(Path(save_dir) / f"{name}.pt", kind="mission_policy", state=state, config=VARIANTS[variant])
+        save_checkpoint(Path(save_dir) / f"{name}.pt", kind="mission_policy", state=state, config=config)
 
 
 LEGACY_CONFIG: dict = {"nearest_gain": 1.0, "frame_context": False}
