@@ -25,6 +25,17 @@ def test_settings_change_the_named_fields_and_nothing_else():
     assert b.bc.epochs == base.bc.epochs and b.n_demos == base.n_demos
 
 
+def test_fields_checked_together_can_change_together():
+    """The full budget shows every renaming; turning the renaming off needs both fields at once
+    (``every_renaming`` without ``rename_goals`` is refused), in either order."""
+    for settings in (["rename_goals=false", "every_renaming=false"], ["every_renaming=false", "rename_goals=false"]):
+        b = tool.apply_settings(BUDGETS["full"], settings)
+        assert (b.rename_goals, b.every_renaming) == (False, False)
+    with pytest.raises(ValueError, match="every_renaming=True needs rename_goals=True"):
+        tool.apply_settings(BUDGETS["full"], ["rename_goals=false"])
+    assert tool.apply_settings(BUDGETS["full"], ["bc.tbptt=8", "bc.tbptt=16"]).bc.tbptt == 16  # the last one wins
+
+
 @pytest.mark.parametrize(
     "setting,match",
     [

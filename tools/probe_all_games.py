@@ -7,11 +7,12 @@ Runs ``visgail.studies.all_games.run_all_games(variant, seed, action_type=..., b
 for each seed, where ``B`` is ``BUDGETS[--budget]`` with each ``--set`` applied:
 ``bc.FIELD=VALUE`` sets a ``MissionBCConfig`` field of its ``bc``, ``FIELD=VALUE`` an
 ``AllGamesBudget`` field; ``policy.FIELD=VALUE`` a ``MissionPolicyConfig`` field of the
-variant's network (``run_all_games(..., policy_config=...)``). VALUE is read as JSON where it parses (``64``, ``0.5``,
-``false``, ``["continuous"]``, a list becoming a tuple), else as a string. Without
-``--set`` it is notebook 08's own run of that variant and seed (the baseline a probe is
-read against: notebook 08 runs seed ``s`` with ``run_all_games(variant, s, ...)``, so the
-same code on the same CPU gives the same numbers).
+variant's network (``run_all_games(..., policy_config=...)``). VALUE is read as JSON
+where it parses (``64``, ``0.5``, ``false``, ``["continuous"]``, a list becoming a
+tuple), else as a string. Without ``--set`` it is notebook 08's own run of that variant
+and seed (the baseline a probe is read against: notebook 08 runs seed ``s`` with
+``run_all_games(variant, s, ...)``, so the same code on the same CPU gives the same
+numbers).
 
 The runs go through ``visgail.studies.sweep.run_sweep`` on ``--workers`` processes (one
 torch thread each, as notebook 08's), cached under ``--out`` (default
@@ -30,6 +31,7 @@ from dataclasses import asdict, fields, replace
 from pathlib import Path
 
 from visgail.env.constants import ACTION_TYPES
+from visgail.learn.mission_bc import MissionBCConfig
 from visgail.learn.mission_policy import MissionPolicyConfig
 from visgail.paths import RUNS
 from visgail.studies.all_games import BUDGETS, VARIANTS, AllGamesBudget, run_all_games
@@ -45,51 +47,50 @@ def parse_value(text: str):
     return tuple(value) if isinstance(value, list) else value
 
 
-def _split(setting: str) -> tuple[str, object]:
-    name, sep, text = setting.partition("=")
-    if not sep or not name:
-        raise ValueError(f"--set takes FIELD=VALUE, bc.FIELD=VALUE or policy.FIELD=VALUE, got {setting!r}")
-    return name, parse_value(text)
+SCOPES: tuple[str, ...] = ("bc.", "policy.")
+"""Prefixes of ``--set`` names: a ``MissionBCConfig`` or a ``MissionPolicyConfig`` field;
+no prefix: an ``AllGamesBudget`` field."""
+
+
+def _scoped(settings: list[str], scope: str) -> dict[str, object]:
+    """``{FIELD: VALUE}`` of the settings in ``scope`` (``""``, or one of ``SCOPES``), the
+    last one winning; a malformed setting raises a ``ValueError``."""
+    out = {}
+    for setting in settings:
+        name, sep, text = setting.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--set takes FIELD=VALUE, bc.FIELD=VALUE or policy.FIELD=VALUE, got {setting!r}")
+        if next((p for p in SCOPES if name.startswith(p)), "") == scope:
+            out[name[len(scope) :]] = parse_value(text)
+    return out
+
+
+def _known(changes: dict[str, object], cls, hint: str = "") -> dict[str, object]:
+    """``changes`` if each names a field of dataclass ``cls``, else a ``ValueError`` naming it."""
+    allowed = {f.name for f in fields(cls)} - {"bc"}  # AllGamesBudget.bc is set field by field, as bc.FIELD
+    for name in changes:
+        if name not in allowed:
+            raise ValueError(f"unknown {cls.__name__} field {name!r}: choose one of {sorted(allowed)}{hint}")
+    return changes
 
 
 def apply_settings(budget: AllGamesBudget, settings: list[str]) -> AllGamesBudget:
     """``budget`` with each ``"[bc.]FIELD=VALUE"`` of ``settings`` applied (see the module
-    docstring; ``policy.`` settings are ``policy_config``'s); an unknown field or a malformed
-    setting raises a ``ValueError`` naming it and the allowed fields, and a bad value the
-    dataclass's own ``ValueError``."""
-    top = {f.name for f in fields(AllGamesBudget)} - {"bc"}
-    inner = {f.name for f in fields(budget.bc)}
-    for setting in settings:
-        name, value = _split(setting)
-        if name.startswith("policy."):
-            continue
-        if name.startswith("bc."):
-            field = name[3:]
-            if field not in inner:
-                raise ValueError(f"unknown MissionBCConfig field {field!r}: choose one of {sorted(inner)}")
-            budget = replace(budget, bc=replace(budget.bc, **{field: value}))
-        elif name in top:
-            budget = replace(budget, **{name: value})
-        else:
-            raise ValueError(
-                f"unknown AllGamesBudget field {name!r}: choose one of {sorted(top)}, or bc.<field> or policy.<field>"
-            )
-    return budget
+    docstring; ``policy.`` settings are ``policy_config``'s), all at once, since a dataclass
+    checks some fields together; an unknown field or a malformed setting raises a
+    ``ValueError`` naming it and the allowed fields, and a bad value the dataclass's own
+    ``ValueError``."""
+    top = _known(_scoped(settings, ""), AllGamesBudget, ", or bc.<field> or policy.<field>")
+    inner = _known(_scoped(settings, "bc."), MissionBCConfig)
+    return replace(budget, **top, bc=replace(budget.bc, **inner)) if top or inner else budget
 
 
 def policy_config(variant: str, settings: list[str]) -> MissionPolicyConfig | None:
-    """``VARIANTS[variant]`` with each ``"policy.FIELD=VALUE"`` of ``settings`` applied; None
-    when there is none (the variant's own network). Errors as ``apply_settings``'s."""
-    mine = [_split(s) for s in settings if s.startswith("policy.")]
-    if not mine:
-        return None
-    known, changes = {f.name for f in fields(MissionPolicyConfig)}, {}
-    for name, value in mine:
-        field = name[len("policy.") :]
-        if field not in known:
-            raise ValueError(f"unknown MissionPolicyConfig field {field!r}: choose one of {sorted(known)}")
-        changes[field] = value
-    return replace(VARIANTS[variant], **changes)  # at once: some fields are checked together
+    """``VARIANTS[variant]`` with each ``"policy.FIELD=VALUE"`` of ``settings`` applied (at
+    once, as ``apply_settings``); None when there is none (the variant's own network).
+    Errors as ``apply_settings``'s."""
+    changes = _known(_scoped(settings, "policy."), MissionPolicyConfig)
+    return replace(VARIANTS[variant], **changes) if changes else None
 
 
 def probe(
