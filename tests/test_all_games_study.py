@@ -6,6 +6,7 @@ import pytest
 import torch
 from gymnasium.utils import seeding
 
+from visgail.env.constants import ACTION_TYPES
 from visgail.env.games import get_game
 from visgail.learn.augment import mirror_mission
 from visgail.learn.checkpoint import CheckpointError, save_checkpoint
@@ -13,6 +14,7 @@ from visgail.learn.evaluate import evaluate, random_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 from visgail.studies.all_games import (
+    BUDGETS,
     HELDOUT,
     AllGamesBudget,
     demonstrations,
@@ -65,10 +67,22 @@ def test_bad_input_is_named_before_any_work():
     for noise in (0.0, -0.3, float("nan")):
         with pytest.raises(ValueError, match="dart_noise_std must be a finite number > 0"):
             AllGamesBudget(dart_noise_std=noise)
+    for games in (3, "34", (3, 12)):
+        with pytest.raises(ValueError, match=r"dart_games must be a tuple of games from \[1, 2, "):
+            AllGamesBudget(dart_games=games)
     policy = MissionPolicy(discrete=True)
     sizes = [len(demonstrations(1, 3, action_type="discrete", seed=0, policy=policy, mirror=m, transpose=t))
              for m, t in ((False, False), (True, False), (True, True))]  # fmt: skip
     assert sizes == [3, 12, 24]
+
+
+def test_dart_noise_is_per_action_type_and_per_game():
+    everywhere = AllGamesBudget(dart=("discrete",))
+    assert [everywhere.dart_noise(g, "discrete") for g in (1, 2, 11)] == [0.3, 0.3, 0.3]
+    assert everywhere.dart_noise(2, "continuous") is None
+    some = AllGamesBudget(dart=("discrete", "continuous"), dart_noise_std=0.2, dart_games=(3, 4))
+    assert [some.dart_noise(g, a) for g in (2, 3, 4) for a in ACTION_TYPES] == [None, None, 0.2, 0.2, 0.2, 0.2]
+    assert BUDGETS["full"].dart_noise(2, "continuous") == 0.3 and BUDGETS["full"].dart_noise(2, "discrete") is None
 
 
 def test_dart_demonstrations_share_the_states_and_relabel_the_moves(tmp_path):

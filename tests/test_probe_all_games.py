@@ -19,8 +19,8 @@ import probe_all_games as tool  # noqa: E402 (a script beside the library)
 
 def test_settings_change_the_named_fields_and_nothing_else():
     base = BUDGETS["full"]
-    b = tool.apply_settings(base, ["bc.tbptt=64", "n_eval=50", "dart=[]", "every_renaming=false"])
-    assert (b.bc.tbptt, b.n_eval, b.dart, b.every_renaming) == (64, 50, (), False)
+    b = tool.apply_settings(base, ["bc.tbptt=64", "n_eval=50", "dart=[]", "every_renaming=false", "dart_games=[3,4]"])
+    assert (b.bc.tbptt, b.n_eval, b.dart, b.every_renaming, b.dart_games) == (64, 50, (), False, (3, 4))
     assert tool.apply_settings(base, []) == base
     assert b.bc.epochs == base.bc.epochs and b.n_demos == base.n_demos
 

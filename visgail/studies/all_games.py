@@ -193,6 +193,9 @@ class AllGamesBudget:
     moves (noise ``visgail.env.expert.DEFAULT_NOISE_STD``)."""
     dart_noise_std: float = 0.3
     """The DART rollouts' noise std per action component (the expert's own: 0.1)."""
+    dart_games: tuple[int, ...] = ALL_GAMES
+    """The games whose demonstrations are DART's for the action types in ``dart``; the
+    others keep the noisy expert's own moves (``dart_noise``)."""
     swap_cues: tuple[str, ...] = ()
     """Action types whose Games 3 and 9 are also shown with their cue swapped
     (``demonstrations(swap=True)``): every demonstration again with the other indicator
@@ -211,6 +214,13 @@ class AllGamesBudget:
             raise ValueError(f"swap_cues must be a tuple of action types from {allowed}, got {self.swap_cues!r}")
         if not (np.isfinite(self.dart_noise_std) and self.dart_noise_std > 0):
             raise ValueError(f"dart_noise_std must be a finite number > 0, got {self.dart_noise_std!r}")
+        if isinstance(self.dart_games, (str, int)) or not set(self.dart_games) <= set(ALL_GAMES):
+            raise ValueError(f"dart_games must be a tuple of games from {list(ALL_GAMES)}, got {self.dart_games!r}")
+
+    def dart_noise(self, game: int, action_type: str) -> float | None:
+        """The DART noise std of ``game``'s demonstrations in ``action_type``, or None where
+        they are the noisy expert's own (``demonstrations(dart_noise_std=...)``)."""
+        return self.dart_noise_std if action_type in self.dart and game in self.dart_games else None
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
@@ -347,7 +357,7 @@ def run_all_games(
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
-                        dart_noise_std=b.dart_noise_std if action_type in b.dart else None,
+                        dart_noise_std=b.dart_noise(g, action_type),
                         swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
