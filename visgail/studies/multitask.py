@@ -43,7 +43,7 @@ BUDGETS: dict[str, tuple[dict, int]] = {
             "dagger_epochs": 1,
             "keypoints": 8,
         },
-        20,
+        5,
     ),
 }
 """``run_multitask`` budgets: config overrides and evaluation layouts per game."""

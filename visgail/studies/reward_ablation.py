@@ -50,6 +50,7 @@ import torch
 
 from visgail import paths
 from visgail.atomic import atomic_write
+from visgail.env.constants import MAX_STEPS
 from visgail.env.datasets import expert_dataset
 from visgail.learn.adversarial import WGANConfig
 from visgail.learn.airl import AIRLConfig
@@ -110,6 +111,8 @@ class Budget:
     """BC minibatch (InfoGAIL: 1600)."""
     bc_lr: float = 1e-3
     """BC learning rate (InfoGAIL: 1e-4)."""
+    eval_max_steps: int = MAX_STEPS
+    """Step cap of the evaluation episodes (the paper's 300; the quick budget's is short)."""
 
 
 BUDGETS: dict[str, Budget] = {
@@ -136,6 +139,7 @@ BUDGETS: dict[str, Budget] = {
         warmup_iters=2,
         warmup_iterations=1,
         n_eval=4,
+        eval_max_steps=30,  # an untrained policy wanders to the cap: 300 steps would be most of the call
     ),
     "paper": Budget(
         n_demos=1000,
@@ -224,7 +228,7 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
         policy, demos, BCConfig(epochs=b.bc_epochs, batch_size=b.bc_batch_size, lr=b.bc_lr), seed=seed, progress=False
     )
     bc_cpu = time.process_time() - t0
-    ev = _evaluate(policy, seed, b.n_eval)
+    ev = _evaluate(policy, seed, b.n_eval, b.eval_max_steps)
     record = {
         "best_epoch": result.best_epoch,
         "val_mse": result.history[result.best_epoch]["val_mse"],
@@ -237,7 +241,7 @@ def bc_start(seed: int, budget: str, out_dir: Path, demos) -> tuple[dict, dict]:
     return state, record
 
 
-def _evaluate(policy, seed: int, n_eval: int) -> dict:
+def _evaluate(policy, seed: int, n_eval: int, max_steps: int) -> dict:
     res = evaluate(
         torch_policy(policy, deterministic=False, seed=seed),
         1,
@@ -247,6 +251,7 @@ def _evaluate(policy, seed: int, n_eval: int) -> dict:
         seed=EVAL_SEED,
         goal_pos=GOAL,
         spawn_radius=None,
+        max_steps=max_steps,
     )
     return {"steps_mean": res.mean, "steps_std": res.std, "success_rate": res.success_rate, "n": res.n}
 
@@ -308,7 +313,7 @@ def run_reward_variant(
     run_dir = out_dir / budget / variant / f"seed{seed}"
     t0 = time.process_time()
     models, rows = train_gail(config, demos, run_dir, seed=seed, init_policy=init, progress=progress)
-    ev = _evaluate(models.policy, seed, b.n_eval)
+    ev = _evaluate(models.policy, seed, b.n_eval, b.eval_max_steps)
     result = {
         "variant": variant,
         "seed": seed,
