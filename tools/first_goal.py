@@ -19,50 +19,31 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 from visgail.env.constants import ACTION_TYPES
-from visgail.env.expert import find_world
-from visgail.env.world import cell_of
+from visgail.env.games import Layout
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
 from visgail.learn.mission_bc import MissionEnvPolicy
 from visgail.studies.all_games import EVAL_SEED, layout_seeds, load_mission_policy
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # detours.py, a script beside this one
+from detours import PathRecorder  # noqa: E402
+
 GAME = 2
 
 
-class FirstGoal(EnvPolicy):
-    """Wraps an ``EnvPolicy`` on Game 2 and records, per world, which goal its agent stands
-    on first: ``first[i]`` is 0 for the goal the mission names first, 1 or 2 for the second
-    or third, -1 while none (read before each move, so only the last cell of an episode is
-    not seen; that cell is the third goal, reached after the other two)."""
-
-    def __init__(self, policy: EnvPolicy, n: int) -> None:
-        self.policy, self.first = policy, np.full(n, -1, dtype=np.int64)
-
-    def act(self, env: Any, index: np.ndarray) -> np.ndarray:
-        world = find_world(env)
-        here = cell_of(world.agent[index])
-        open_ = self.first[index] < 0
-        for k in range(3):
-            goal = self._goal(world, index, k)
-            hit = open_ & np.all(here == goal, axis=1)
-            self.first[index[hit]] = k
-            open_ &= ~hit
-        return self.policy.act(env, index)
-
-    @staticmethod
-    def _goal(world, index: np.ndarray, k: int) -> np.ndarray:
-        """``(len(index), 2)`` cells ``(x, y)`` of each world's ``k``-th named goal."""
-        if k < 2:
-            return world.waypoints[index, k]
-        rows, flat = np.nonzero(world.region[index].reshape(len(index), -1))
-        if len(rows) != len(index):
-            raise ValueError(f"game {GAME}'s final region is one cell per world; got {len(rows)} for {len(index)}")
-        y, x = np.unravel_index(flat, world.region.shape[1:])
-        return np.stack([x, y], axis=1)
+def first_goal(layout: Layout, path: list[tuple[int, int]]) -> int:
+    """Which of Game 2's goals ``path`` (cells ``(x, y)`` stood on before each move,
+    ``detours.PathRecorder``'s) reaches first: 0 for the goal the mission names first, 1
+    or 2 for the second or third, -1 for none (the episode's last cell is not in ``path``;
+    that cell is the third goal, reached after the other two)."""
+    ys, xs = np.nonzero(layout.region)
+    if len(xs) != 1:
+        raise ValueError(f"game {GAME}'s final region is one cell; got {len(xs)}")
+    goals = [tuple(int(v) for v in wp) for wp in layout.waypoints] + [(int(xs[0]), int(ys[0]))]
+    return next((goals.index(cell) for cell in path if cell in goals), -1)
 
 
 def first_goal_shares(policy: EnvPolicy, n: int = 200, *, action_type: str = "discrete") -> dict[str, float | int]:
@@ -74,12 +55,13 @@ def first_goal_shares(policy: EnvPolicy, n: int = 200, *, action_type: str = "di
         raise ValueError(f"n must be a positive integer, got {n!r}")
     if action_type not in ACTION_TYPES:
         raise ValueError(f"unknown action_type {action_type!r}: choose one of {list(ACTION_TYPES)}")
-    probe = FirstGoal(policy, n)
+    probe = PathRecorder(policy, n)
     seeds = layout_seeds(GAME, n, start=EVAL_SEED, heldout=False)
     res = evaluate(probe, GAME, n, obs_type="image", action_type=action_type, seed=seeds)
+    first = np.array([first_goal(layout, path) for layout, path in zip(probe.layouts, probe.paths)])
     return {
-        "named_first": float(np.mean(probe.first == 0)),
-        "no_goal": int(np.sum(probe.first < 0)),
+        "named_first": float(np.mean(first == 0)),
+        "no_goal": int(np.sum(first < 0)),
         "n": n,
         "success": res.success_rate,
     }
