@@ -131,6 +131,17 @@ def validate(policy: torch.nn.Module, dataset: ExpertDataset, rows: np.ndarray, 
     return {"val_loss": loss_sum / n, ("val_acc" if policy.discrete else "val_mse"): metric_sum / n}
 
 
+def seeded_split(
+    dataset: ExpertDataset, config: BCConfig, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.random.Generator]:
+    """``train_bc``'s trajectory split of ``dataset`` under ``seed``: ``(train, val, rng)``,
+    the split being the first draw of ``rng = np.random.default_rng(seed)``, whose later
+    draws order ``train_bc``'s minibatches (``load_bc_checkpoint`` draws it again)."""
+    rng = np.random.default_rng(seed)
+    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, rng)
+    return train_traj, val_traj, rng
+
+
 def train_bc(
     policy: torch.nn.Module,
     dataset: ExpertDataset,
@@ -146,8 +157,7 @@ def train_bc(
     with the lowest validation loss.
     """
     _check(policy, dataset, config)
-    rng = np.random.default_rng(seed)
-    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, rng)  # first draw of rng
+    train_traj, val_traj, rng = seeded_split(dataset, config, seed)
     train_rows, val_rows = trajectory_rows(dataset, train_traj), trajectory_rows(dataset, val_traj)
     device = next(policy.parameters()).device
     optimizer = torch.optim.Adam(policy.parameters(), lr=config.lr)
@@ -202,5 +212,5 @@ def load_bc_checkpoint(
         return None
     policy.load_state_dict(saved.state["policy"])
     history, best = saved.state["history"], int(saved.state["best_epoch"])
-    train_traj, val_traj = split_trajectories(dataset.n_trajectories, config.val_fraction, np.random.default_rng(seed))
+    train_traj, val_traj, _ = seeded_split(dataset, config, seed)
     return BCResult(history, best, history[best]["val_loss"], train_traj, val_traj), float(saved.state["seconds"])
