@@ -286,31 +286,16 @@ class MissionPolicy(nn.Module):
         states and step ``t`` of episode ``b`` shows ``cells[b, steps[b, t]]``: a state
         shown at several steps (``visgail.learn.mission_bc.EpisodeBatch``) goes through
         steps 1-4 once, and a state no step shows not at all."""
-        b = cells.shape[0]
         if self.config.film_memory != "none":
             return self._unroll_film_memory(cells, mission, hidden, steps)
-        if steps is None:
-            t = cells.shape[1]
-            m = None if mission is None else mission.repeat_interleave(t, dim=0)
-            feats = self.frame_features(cells.flatten(0, 1), m).view(b, t, -1)
-        else:
-            s = cells.shape[1]
-            rows, shown = distinct_states(steps, s)
-            m = None if mission is None else mission[rows // s]
-            feats = self.frame_features(cells.flatten(0, 1)[rows], m)[shown]
-        return self.decide(feats, hidden)
+        return self.decide(per_step(self.frame_features, cells, mission, steps), hidden)
 
     def _unroll_film_memory(
         self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor, steps: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``unroll`` with ``film_memory`` ``"state"`` or ``"words"``: step 1 once per state,
         steps 2-5 step by step."""
-        b, s = cells.shape[:2]
-        if steps is None:
-            h = self.cell_features(cells.flatten(0, 1)).unflatten(0, (b, s))  # (B, T, C, cell_hidden)
-        else:
-            rows, shown = distinct_states(steps, s)
-            h = self.cell_features(cells.flatten(0, 1)[rows])[shown]
+        h = per_step(lambda x, _: self.cell_features(x), cells, None, steps)  # (B, T, C, cell_hidden)
         outs = []
         for frame in h.unbind(1):  # unbind's backward stacks once; h[:, t]'s zero-fills h per step
             feats = self.frame_features(frame, mission, hidden)
@@ -348,6 +333,20 @@ class MissionPolicy(nn.Module):
         cells = images if self.cells.is_prepared(images) else self.prepare(images)
         out, hidden = self.unroll(cells.unsqueeze(1), self.read(missions), hidden)
         return self.distribution(out[:, 0]), hidden
+
+
+def per_step(fn, cells: torch.Tensor, mission: torch.Tensor | None, steps: torch.Tensor | None) -> torch.Tensor:
+    """``fn(states, missions)`` (``(N, 3, 10, 10)`` and ``(N, mission_hidden)`` or None ->
+    ``(N, ...)``) of the state each of ``B`` episodes' ``T`` steps shows, ``(B, T, ...)``:
+    ``cells`` ``(B, T, 3, 10, 10)``, or with ``steps`` ``(B, T)`` ``cells`` ``(B, S, 3, 10,
+    10)`` and step ``t`` of episode ``b`` showing ``cells[b, steps[b, t]]`` (``fn`` then
+    sees each shown state once); ``mission`` ``(B, mission_hidden)`` or None."""
+    b, s = cells.shape[:2]
+    if steps is None:
+        m = None if mission is None else mission.repeat_interleave(s, dim=0)
+        return fn(cells.flatten(0, 1), m).unflatten(0, (b, s))
+    rows, shown = distinct_states(steps, s)
+    return fn(cells.flatten(0, 1)[rows], None if mission is None else mission[rows // s])[shown]
 
 
 def distinct_states(steps: torch.Tensor, states: int) -> tuple[torch.Tensor, torch.Tensor]:
