@@ -8,7 +8,7 @@ from gymnasium.utils import seeding
 
 from visgail.env.constants import ACTION_TYPES
 from visgail.env.games import get_game
-from visgail.learn.augment import mirror_mission
+from visgail.learn.augment import CUE_SWAPS, RENAMEABLE_GAMES, mirror_mission
 from visgail.learn.checkpoint import CheckpointError, save_checkpoint
 from visgail.learn.evaluate import evaluate, random_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
@@ -74,6 +74,12 @@ def test_bad_input_is_named_before_any_work():
     sizes = [len(demonstrations(1, 3, action_type="discrete", seed=0, policy=policy, mirror=m, transpose=t))
              for m, t in ((False, False), (True, False), (True, True))]  # fmt: skip
     assert sizes == [3, 12, 24]
+
+
+def test_no_game_is_both_renamed_and_cue_swapped():
+    """``demonstrations`` returns a game's cue-swapped episodes before any renaming: the
+    two augmentations are written for disjoint games, and a game in both would lose one."""
+    assert not set(RENAMEABLE_GAMES) & set(CUE_SWAPS)
 
 
 def test_dart_noise_is_per_action_type_and_per_game():
