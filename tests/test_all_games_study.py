@@ -82,13 +82,27 @@ def test_no_game_is_both_renamed_and_cue_swapped():
     assert not set(RENAMEABLE_GAMES) & set(CUE_SWAPS)
 
 
-def test_dart_noise_is_per_action_type_and_per_game():
+def test_dart_is_per_action_type_and_per_game():
     everywhere = AllGamesBudget(dart=("discrete",))
-    assert [everywhere.dart_noise(g, "discrete") for g in (1, 2, 11)] == [0.3, 0.3, 0.3]
-    assert everywhere.dart_noise(2, "continuous") is None
-    some = AllGamesBudget(dart=("discrete", "continuous"), dart_noise_std=0.2, dart_games=(3, 4))
-    assert [some.dart_noise(g, a) for g in (2, 3, 4) for a in ACTION_TYPES] == [None, None, 0.2, 0.2, 0.2, 0.2]
-    assert BUDGETS["full"].dart_noise(2, "continuous") == 0.3 and BUDGETS["full"].dart_noise(2, "discrete") is None
+    plain = dict(dart_noise_std=0.3, dart_keep_shortening=False)
+    assert [everywhere.dart_kwargs(g, "discrete") for g in (1, 2, 11)] == [plain] * 3
+    assert everywhere.dart_kwargs(2, "continuous") == {}
+    some = AllGamesBudget(dart=ACTION_TYPES, dart_noise_std=0.2, dart_games=(3, 4), dart_keep_shortening=True)
+    noise = [some.dart_kwargs(g, a).get("dart_noise_std") for g in (2, 3, 4) for a in ACTION_TYPES]
+    assert noise == [None, None, 0.2, 0.2, 0.2, 0.2]
+    # kept labels are for discrete moves; continuous DART keeps its noise-free ones
+    assert [some.dart_kwargs(3, a)["dart_keep_shortening"] for a in ("continuous", "discrete")] == [False, True]
+    assert BUDGETS["full"].dart_kwargs(2, "continuous") == plain and BUDGETS["full"].dart_kwargs(2, "discrete") == {}
+
+
+def test_kept_dart_labels_reach_the_demonstrations(tmp_path):
+    policy = MissionPolicy(discrete=True)
+    kw = dict(action_type="discrete", seed=0, policy=policy, data_dir=str(tmp_path), dart_noise_std=0.3)
+    clean, kept = (demonstrations(4, 3, dart_keep_shortening=k, **kw) for k in (False, True))
+    assert torch.equal(clean.cells, kept.cells) and not torch.equal(clean.actions, kept.actions)
+    assert len(list(tmp_path.glob("*keep_shortening-True*"))) == 1
+    with pytest.raises(ValueError, match="keep_shortening=True needs clean_labels=True"):
+        demonstrations(4, 3, dart_keep_shortening=True, **(kw | dict(dart_noise_std=None)))
 
 
 def test_dart_demonstrations_share_the_states_and_relabel_the_moves(tmp_path):

@@ -154,6 +154,42 @@ def test_clean_labels_keep_the_noisy_rollout_and_label_it_with_the_noise_free_mo
         load_dataset(path, expect={"clean_labels": False})
 
 
+def test_kept_shortening_moves_label_the_move_taken_and_relabel_only_the_others():
+    """DART with ``keep_shortening`` (discrete): the same rollout; at every state the label
+    brings the agent one cell nearer its target, and it is the move the noisy expert took
+    wherever that one did (checked by replaying the moves)."""
+    import gymnasium as gym
+
+    import visgail
+    from visgail.env.expert import find_world, heading_actions, shortening_moves
+
+    kw = dict(obs_type="manyhot", action_type="discrete", seed=2, noise_std=0.3)
+    noisy = generate_dataset(2, 30, **kw)
+    clean = generate_dataset(2, 30, clean_labels=True, **kw)
+    kept = generate_dataset(2, 30, clean_labels=True, keep_shortening=True, **kw)
+    assert kept.meta.keep_shortening and not clean.meta.keep_shortening
+    assert np.array_equal(kept.observations, noisy.observations)
+    taken, relabelled = np.mean(kept.actions == noisy.actions), np.mean(clean.actions == noisy.actions)
+    assert 0.95 < taken < 1.0 and relabelled < 0.9  # a few off-path moves relabelled; clean: a fifth or more
+    env = gym.make(visgail.GAMES[2], obs_type="manyhot", action_type="discrete")
+    for i in range(30):
+        env.reset(seed=2 + i)
+        _, moves = noisy.trajectory(i)
+        for a, label in zip(moves, kept.trajectory(i)[1]):
+            world = find_world(env)
+            assert shortening_moves(world, np.array([label]))[0]
+            ok = shortening_moves(world, np.array([a]))[0]
+            assert label == (a if ok else heading_actions(world)[0])
+            env.step(int(a))
+    for bad in (dict(clean_labels=False), dict(clean_labels=True, action_type="continuous")):
+        with pytest.raises(ValueError, match="keep_shortening=True needs clean_labels=True and action_type='discrete'"):
+            generate_dataset(2, 2, **(kw | dict(keep_shortening=True) | bad))
+    with pytest.raises(ValueError, match="shortening_moves takes discrete moves"):
+        env_c = gym.make(visgail.GAMES[2], obs_type="manyhot", action_type="continuous")
+        env_c.reset(seed=0)
+        shortening_moves(find_world(env_c), np.array([0]))
+
+
 def test_files_written_before_clean_labels_read_as_the_noisy_moves(small, tmp_path):
     import json
 
@@ -161,7 +197,7 @@ def test_files_written_before_clean_labels_read_as_the_noisy_moves(small, tmp_pa
     with np.load(path) as z:
         arrays = {k: z[k] for k in z.files}
     header = json.loads(str(arrays["header"]))
-    del header["meta"]["clean_labels"]
+    del header["meta"]["clean_labels"], header["meta"]["keep_shortening"]
     arrays["header"] = np.array(json.dumps(header))
     np.savez_compressed(path, **arrays)
     assert load_dataset(path, expect={"clean_labels": False}).meta == small.meta

@@ -21,7 +21,7 @@ from tqdm.auto import tqdm
 from visgail import paths
 from visgail.atomic import atomic_write
 from visgail.env.constants import MAX_STEPS
-from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world, heading_actions
+from visgail.env.expert import DEFAULT_NOISE_STD, Expert, find_world, heading_actions, shortening_moves
 from visgail.env.games import get_game
 from visgail.env.registry import GAMES
 
@@ -49,6 +49,10 @@ class DatasetMeta:
     clean_labels: bool = False
     """Whether ``actions`` are the expert's noise-free moves at the visited states (DART)
     rather than the noisy moves it took; files written before this field read ``False``."""
+    keep_shortening: bool = False
+    """With ``clean_labels`` (discrete moves): whether a move the noisy expert took that
+    brought it nearer its target kept its own label, only the others being relabelled;
+    files written before this field read ``False``."""
 
 
 @dataclass(frozen=True)
@@ -112,6 +116,7 @@ def generate_dataset(
     spawn_radius: float | None = None,
     max_steps: int = MAX_STEPS,
     clean_labels: bool = False,
+    keep_shortening: bool = False,
     progress: bool = False,
 ) -> ExpertDataset:
     """Roll out the noisy expert once in each of ``n_trajectories`` random layouts.
@@ -120,8 +125,17 @@ def generate_dataset(
     ``noise_std``), or with ``clean_labels`` its noise-free move in the same state: DART
     (Laskey et al. 2017, "DART: Noise Injection for Robust Imitation Learning"), where the
     noise widens the states visited and the labels stay the supervisor's. The rollouts, and
-    so ``observations``, are the same either way."""
+    so ``observations``, are the same either way. With ``keep_shortening`` too (discrete
+    moves only), a move the expert took that brought it one cell nearer its target (one of
+    the fewest-move choices, ``visgail.env.expert.shortening_moves``) keeps its own label
+    and only the others get the noise-free move: the labels then agree with the moves the
+    rollout shows wherever the noise did not push the expert off its shortest way."""
     get_game(game)
+    if keep_shortening and not (clean_labels and action_type == "discrete"):
+        raise ValueError(
+            f"keep_shortening=True needs clean_labels=True and action_type='discrete', "
+            f"got clean_labels={clean_labels!r}, action_type={action_type!r}"
+        )
     if isinstance(n_trajectories, bool) or not isinstance(n_trajectories, (int, np.integer)) or n_trajectories < 1:
         raise ValueError(f"n_trajectories must be a positive integer, got {n_trajectories!r}")
     env = gym.make_vec(
@@ -145,6 +159,8 @@ def generate_dataset(
     while active.any():
         label = heading_actions(world_state) if clean_labels else None
         act = expert(env)
+        if keep_shortening:
+            label = np.where(shortening_moves(world_state, act), act, label)
         chunks_obs.append(obs[active])
         chunks_act.append((act if label is None else label)[active])
         chunks_pos.append(world_state.agent[active].astype(np.float32))
@@ -170,6 +186,7 @@ def generate_dataset(
         None if spawn_radius is None else float(spawn_radius),
         int(max_steps),
         bool(clean_labels),
+        bool(keep_shortening),
     )
     return ExpertDataset(
         observations=np.concatenate(chunks_obs)[order],
@@ -224,6 +241,7 @@ def load_dataset(path: str | Path, *, expect: dict | None = None) -> ExpertDatas
     m = header["meta"]
     m["goal_pos"] = None if m["goal_pos"] is None else tuple(m["goal_pos"])
     m.setdefault("clean_labels", False)  # written before DART labels existed
+    m.setdefault("keep_shortening", False)  # written before that option existed
     meta = DatasetMeta(**m)
     starts, obs, act = arrays["episode_starts"], arrays["observations"], arrays["actions"]
     n = meta.n_trajectories

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from visgail.env.constants import Action
+from visgail.env.constants import ACTION_DELTAS, Action
 from visgail.env.world import World
 
 DEFAULT_NOISE_STD: float = 0.1
@@ -48,6 +48,16 @@ def heading_actions(world: World, rng: np.random.Generator | None = None, noise_
     x_move = np.where(h[:, 0] < 0, Action.LEFT, Action.RIGHT)
     y_move = np.where(h[:, 1] < 0, Action.UP, Action.DOWN)
     return np.where(along_x, x_move, y_move).astype(np.int64)
+
+
+def shortening_moves(world: World, actions: np.ndarray) -> np.ndarray:
+    """``(B,)`` bool: whether each world's discrete move ``actions[b]`` (``(B,)`` int64)
+    brings its agent one cell nearer its current target along the grid, i.e. is one of the
+    fewest-move choices there (with a heading off both axes there are two)."""
+    if world.continuous:
+        raise ValueError("shortening_moves takes discrete moves; these worlds are continuous")
+    d = world.current_targets() - world.agent
+    return (ACTION_DELTAS[np.asarray(actions, dtype=np.int64)] * d).sum(axis=1) > 0
 
 
 class Expert:

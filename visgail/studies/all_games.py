@@ -105,6 +105,7 @@ def demonstrations(
     rename: bool = False,
     every_renaming: bool = False,
     dart_noise_std: float | None = None,
+    dart_keep_shortening: bool = False,
     swap: bool = False,
     data_dir: str | None = None,
 ) -> Episodes:
@@ -121,7 +122,9 @@ def demonstrations(
     so the epoch's size stays and each layout is seen with several orders; with
     ``every_renaming`` too, ungrouped: an epoch shows every renaming of each (5x the game's
     episodes). With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
-    noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``).
+    noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``),
+    with ``dart_keep_shortening`` only where its own move did not bring it nearer its target
+    (``generate_dataset(keep_shortening=True)``, discrete moves).
     With ``swap`` (games in ``visgail.learn.augment.CUE_SWAPS``, else ignored), each episode
     also with its cue swapped (``swap_cues``: Game 3's indicator and goals, Game 9's tile
     types), ungrouped: twice the game's episodes."""
@@ -131,6 +134,7 @@ def demonstrations(
     start = seed * DEMO_SEED_STRIDE
     draw = n if game not in HELDOUT else n * 8 // 5
     dart = {} if dart_noise_std is None else dict(noise_std=float(dart_noise_std), clean_labels=True)
+    dart |= dict(keep_shortening=True) if dart_keep_shortening else {}  # without DART: generate_dataset refuses
     ds = expert_dataset(
         game, draw, obs_type="image", action_type=action_type, seed=start, directory=data_dir, progress=False, **dart
     )
@@ -195,7 +199,12 @@ class AllGamesBudget:
     """The DART rollouts' noise std per action component (the expert's own: 0.1)."""
     dart_games: tuple[int, ...] = ALL_GAMES
     """The games whose demonstrations are DART's for the action types in ``dart``; the
-    others keep the noisy expert's own moves (``dart_noise``)."""
+    others keep the noisy expert's own moves (``dart_kwargs``)."""
+    dart_keep_shortening: bool = False
+    """Discrete DART: a move the noisy expert took that brought it nearer its target keeps
+    its label, only the others get the noise-free move (``demonstrations(dart_keep_shortening
+    =True)``): labels that agree with the rollout's moves (at noise 0.3, 72-80% of the
+    noise-free ones do; kept, 99.6%). Continuous DART keeps its noise-free labels."""
     swap_cues: tuple[str, ...] = ()
     """Action types whose Games 3 and 9 are also shown with their cue swapped
     (``demonstrations(swap=True)``): every demonstration again with the other indicator
@@ -217,10 +226,13 @@ class AllGamesBudget:
         if isinstance(self.dart_games, (str, int)) or not set(self.dart_games) <= set(ALL_GAMES):
             raise ValueError(f"dart_games must be a tuple of games from {list(ALL_GAMES)}, got {self.dart_games!r}")
 
-    def dart_noise(self, game: int, action_type: str) -> float | None:
-        """The DART noise std of ``game``'s demonstrations in ``action_type``, or None where
-        they are the noisy expert's own (``demonstrations(dart_noise_std=...)``)."""
-        return self.dart_noise_std if action_type in self.dart and game in self.dart_games else None
+    def dart_kwargs(self, game: int, action_type: str) -> dict:
+        """``demonstrations``' DART arguments for ``game``'s demonstrations in
+        ``action_type``: none where they are the noisy expert's own."""
+        if action_type not in self.dart or game not in self.dart_games:
+            return {}
+        keep = self.dart_keep_shortening and action_type == "discrete"
+        return dict(dart_noise_std=self.dart_noise_std, dart_keep_shortening=keep)
 
 
 BUDGETS: dict[str, AllGamesBudget] = {
@@ -357,7 +369,7 @@ def run_all_games(
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
-                        dart_noise_std=b.dart_noise(g, action_type),
+                        **b.dart_kwargs(g, action_type),
                         swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip
     experts: dict = {}
