@@ -204,7 +204,7 @@ class AllGamesBudget:
     """Discrete DART: a move the noisy expert took that brought it nearer its target keeps
     its label, only the others get the noise-free move (``demonstrations(dart_keep_shortening
     =True)``): labels that agree with the rollout's moves (at noise 0.3, 72-80% of the
-    noise-free ones do; kept, 99.6%). Continuous DART keeps its noise-free labels."""
+    noise-free ones do; kept, 99%: tools/dart_labels.py). Continuous DART keeps its noise-free labels."""
     swap_cues: tuple[str, ...] = ()
     """Action types whose Games 3 and 9 are also shown with their cue swapped
     (``demonstrations(swap=True)``): every demonstration again with the other indicator
