@@ -33,14 +33,12 @@ NB_TARGETS := $(NOTEBOOKS:%=nb-%)
 
 venv: $(STAMP)
 
-# --no-compile: no bytecode for the whole tree at install (2.0 -> 1.1 min here); Python
-# compiles what is imported, once, on first import
 $(STAMP): requirements.txt
 	rm -rf $(VENV)
 	$(PYTHON) -m venv $(VENV)
-	$(VENV)/bin/pip install -q --no-compile torch==2.13.0
-	$(VENV)/bin/pip install -q --no-compile -r requirements.txt
-	$(VENV)/bin/pip install -q --no-compile --no-deps --no-build-isolation -e .
+	$(VENV)/bin/pip install -q torch==2.13.0
+	$(VENV)/bin/pip install -q -r requirements.txt
+	$(VENV)/bin/pip install -q --no-deps --no-build-isolation -e .
 	touch $(STAMP)
 
 # The tests on TEST_WORKERS processes (pytest-xdist), each test file on one of them (its
@@ -91,7 +89,7 @@ MINIGRID_PY := build/venv-minigrid/bin/python
 $(MINIGRID_PY): benchmarks/requirements-minigrid.txt
 	rm -rf build/venv-minigrid
 	$(PYTHON) -m venv build/venv-minigrid
-	build/venv-minigrid/bin/pip install -q --no-compile -r benchmarks/requirements-minigrid.txt
+	build/venv-minigrid/bin/pip install -q -r benchmarks/requirements-minigrid.txt
 
 bench: $(STAMP) $(MINIGRID_PY)
 	$(PY) benchmarks/bench_env.py
