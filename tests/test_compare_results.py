@@ -3,14 +3,11 @@ counted as changes."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 
-from visgail import paths
+from tool_support import load_tool
 
-spec = importlib.util.spec_from_file_location("compare_results", paths.ROOT / "tools" / "compare_results.py")
-compare_results = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(compare_results)
+compare_results = load_tool("compare_results")
 
 OLD = {
     "a": {"mean": 1.5, "cpu_s": 3.0, "rows": [{"x": 1, "bc_cpu_s": 2.0}]},

@@ -4,15 +4,10 @@ where the move shortened the way agree with the moves far more often than noise-
 
 from __future__ import annotations
 
-import importlib.util
-
 import pytest
+from tool_support import load_tool
 
-from visgail import paths
-
-spec = importlib.util.spec_from_file_location("dart_labels", paths.ROOT / "tools" / "dart_labels.py")
-dart_labels = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(dart_labels)
+dart_labels = load_tool("dart_labels")
 
 
 def test_the_expert_takes_the_fewest_moves_and_kept_labels_agree_with_them():

@@ -4,27 +4,15 @@ walker detours; the command runs a saved notebook-08 policy and refuses bad inpu
 
 from __future__ import annotations
 
-import importlib.util
-
 import numpy as np
 import pytest
+from tool_support import RandomMoves, load_tool
 
-from visgail import paths
 from visgail.env.games import get_game
-from visgail.learn.evaluate import EnvPolicy, expert_policy
+from visgail.learn.evaluate import expert_policy
 from visgail.studies.all_games import run_all_games
 
-spec = importlib.util.spec_from_file_location("detours", paths.ROOT / "tools" / "detours.py")
-detours = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(detours)
-
-
-class RandomMoves(EnvPolicy):
-    def __init__(self) -> None:
-        self.rng = np.random.default_rng(0)
-
-    def act(self, env, index):
-        return self.rng.integers(0, 4, len(index))
+detours = load_tool("detours")
 
 
 def _walk(a, b):

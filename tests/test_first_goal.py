@@ -3,25 +3,12 @@ goes to the named goal first far more often than chance; a random walker does no
 
 from __future__ import annotations
 
-import importlib.util
-
-import numpy as np
 import pytest
+from tool_support import RandomMoves, load_tool
 
-from visgail import paths
-from visgail.learn.evaluate import EnvPolicy, expert_policy
+from visgail.learn.evaluate import expert_policy
 
-spec = importlib.util.spec_from_file_location("first_goal", paths.ROOT / "tools" / "first_goal.py")
-first_goal = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(first_goal)
-
-
-class RandomMoves(EnvPolicy):
-    def __init__(self) -> None:
-        self.rng = np.random.default_rng(0)
-
-    def act(self, env, index):
-        return self.rng.integers(0, 4, len(index))
+first_goal = load_tool("first_goal")
 
 
 def test_the_expert_reads_the_order_and_a_random_walk_does_not():

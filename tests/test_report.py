@@ -5,16 +5,15 @@ paper/REPRODUCTION.md is what the script makes of the committed results/."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import shutil
 import sys
 
+from tool_support import load_tool
+
 from visgail import paths
 
-spec = importlib.util.spec_from_file_location("make_report", paths.ROOT / "tools" / "make_report.py")
-make_report = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(make_report)
+make_report = load_tool("make_report")
 report_core = sys.modules["report_core"]  # imported by make_report from tools/
 
 PAPER = {"expert": (5.39, 1.87), "random": (155.18, 90.90), "bc": (64.70, 117.68), "infogail": (172.00, 146.42)}
