@@ -22,3 +22,14 @@ def die_once(seed: int, marker_dir: str) -> dict:
         marker.write_text(str(os.getpid()))
         os._exit(1)
     return {"seed": seed, "first_pid": int(marker.read_text()), "pid": os.getpid()}
+
+
+def torch_threads(seed: int) -> dict:
+    """Whether torch was loaded in this worker before the job, and its intra-op threads
+    once the job imports it."""
+    import sys
+
+    loaded = "torch" in sys.modules
+    import torch
+
+    return {"seed": seed, "loaded_before": loaded, "threads": torch.get_num_threads()}

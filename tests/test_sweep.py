@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from sweep_jobs import torch_threads
 
 from visgail.studies.sweep import job_key, run_sweep
 
@@ -166,6 +167,15 @@ def test_the_worker_pool_is_kept_between_sweeps_and_dropped_after_a_failure(tmp_
         noisy_mean, JOBS, cache_dir=None, workers=1, progress=False
     )
     assert sweep._POOLS[2] is not pool
+
+
+def test_each_worker_runs_torch_on_one_thread_and_imports_it_only_for_a_job_that_does():
+    import visgail.studies.sweep as sweep
+
+    sweep._drop_pool(2)  # fresh workers: each one's first job finds torch not yet loaded
+    rows = run_sweep(torch_threads, [{"seed": s} for s in range(4)], cache_dir=None, workers=2, progress=False)
+    assert [r["threads"] for r in rows] == [1, 1, 1, 1]
+    assert not rows[0]["loaded_before"]
 
 
 def test_idle_workers_leave_quietly_on_an_interrupt_and_the_next_sweep_gets_fresh_ones(capfd):

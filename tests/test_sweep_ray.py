@@ -47,6 +47,9 @@ def test_ray_gives_the_local_pools_results_and_cache_files(local_ray, tmp_path):
     a, b = sorted((tmp_path / "pool").iterdir()), sorted((tmp_path / "ray").iterdir())
     assert [p.name for p in a] == [p.name for p in b] and len(a) == len(JOBS)
     assert all(x.read_bytes() == y.read_bytes() for x, y in zip(a, b))
+    jobs = [{"seed": 0}, {"seed": 1}]
+    threads = run_sweep(sweep_jobs.torch_threads, jobs, cache_dir=None, executor="ray", progress=False)
+    assert [r["threads"] for r in threads] == [1, 1]  # a task's torch runs on one thread
 
 
 def test_a_killed_task_is_retried_and_nothing_is_lost_or_written_twice(local_ray, tmp_path):

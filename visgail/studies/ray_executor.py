@@ -23,6 +23,8 @@ import socket
 from collections.abc import Callable, Sequence
 from typing import Any
 
+from visgail.studies.threads import use_one_torch_thread
+
 ADDRESS_ENV = "VISGAIL_RAY_ADDRESS"
 """Environment variable naming the head node, as ``ray start --address`` takes it."""
 MAX_RETRIES = 3
@@ -58,9 +60,7 @@ def connect(address: str | None, *, connect_timeout: float = 30.0) -> None:
 
 
 def _task(fn: Callable[..., dict], job: dict[str, Any]) -> dict:
-    import torch
-
-    torch.set_num_threads(1)
+    use_one_torch_thread()  # before each task: a Ray worker process runs many
     return fn(**job)
 
 

@@ -45,6 +45,7 @@ from tqdm.auto import tqdm
 
 from visgail.atomic import atomic_write
 from visgail.studies.ray_executor import ray_map, resolve_address
+from visgail.studies.threads import use_one_torch_thread
 
 FORMAT = "visgail-sweep-result"
 EXECUTORS: tuple[str, ...] = ("local", "ray")
@@ -131,11 +132,8 @@ def _on_interrupt(signum: int, frame: Any) -> None:
 
 
 def _init_worker() -> None:
-    os.environ["OMP_NUM_THREADS"] = "1"
+    use_one_torch_thread()
     signal.signal(signal.SIGINT, _on_interrupt)
-    import torch
-
-    torch.set_num_threads(1)
 
 
 def _call(fn: Callable, job: dict[str, Any]) -> dict:
