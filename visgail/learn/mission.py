@@ -103,11 +103,20 @@ class MissionEncoder(nn.Module):
         self.out_dim = hidden
 
     def forward(self, missions: Sequence[str]) -> torch.Tensor:
+        return self.read(missions)[0]
+
+    def read(self, missions: Sequence[str]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """``(summary, words, lengths)`` of ``B`` missions, each distinct one tokenised and
+        read once: ``summary`` ``(B, hidden)`` (``forward``'s output), ``words`` ``(B, L,
+        embed)`` each token's embedding (zero-padded to the longest mission's ``L`` tokens)
+        and ``lengths`` ``(B,)`` tokens per mission."""
         if isinstance(missions, str):
             raise ValueError("MissionEncoder takes a sequence of missions, got one str")
         unique = sorted(set(missions))  # a batch repeats few missions: read each once
         ids, lengths = self.vocab.encode(unique)
-        packed = nn.utils.rnn.pack_padded_sequence(self.embed(ids), lengths, batch_first=True, enforce_sorted=False)
+        words = self.embed(ids)
+        packed = nn.utils.rnn.pack_padded_sequence(words, lengths, batch_first=True, enforce_sorted=False)
         _, h = self.gru(packed)
         row = {m: i for i, m in enumerate(unique)}
-        return h[0][torch.tensor([row[m] for m in missions], dtype=torch.int64)]
+        rows = torch.tensor([row[m] for m in missions], dtype=torch.int64)
+        return h[0][rows], words[rows], lengths[rows]

@@ -209,17 +209,15 @@ class MissionPolicy(nn.Module):
         ``film_memory="words"``), or None when the policy reads none."""
         if self.mission is None:
             return None
-        summary = self.mission(list(missions))
         if self.config.film_memory != "words":
-            return summary
-        ids, lengths = self.mission.vocab.encode(list(missions))
-        if ids.shape[1] > MAX_MISSION_TOKENS:
+            return self.mission(list(missions))
+        summary, words, lengths = self.mission.read(list(missions))  # words (B, L, embed)
+        if words.shape[1] > MAX_MISSION_TOKENS:
             raise ValueError(
-                f"a mission has {ids.shape[1]} tokens; film_memory='words' reads at most {MAX_MISSION_TOKENS}"
+                f"a mission has {words.shape[1]} tokens; film_memory='words' reads at most {MAX_MISSION_TOKENS}"
             )
-        words = self.mission.embed(ids)  # (B, L, embed)
-        keys = self.word_key(words + self.positions.weight[: ids.shape[1]])
-        return Mission(summary, keys, words, torch.arange(ids.shape[1]) < lengths[:, None])
+        keys = self.word_key(words + self.positions.weight[: words.shape[1]])
+        return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None])
 
     def pointed_word(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
         """``film_memory="words"``: the ``(B, embed)`` embedding of the mission word the
