@@ -32,7 +32,8 @@ import torch
 from visgail.atomic import atomic_write
 from visgail.learn.mission_bc import EpisodeBatch, Episodes, _batches, episode_loss
 from visgail.learn.mission_policy import MissionPolicy, distinct_states
-from visgail.studies.all_games import ALL_GAMES, BUDGETS, VARIANTS, demonstrations
+from visgail.studies.all_games import ALL_GAMES, BUDGETS, VARIANTS
+from visgail.studies.all_games_data import demonstrations
 
 HERE = Path(__file__).resolve().parent
 DEFAULT_OUT = HERE / "results" / "mission_bc.json"

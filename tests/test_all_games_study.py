@@ -13,17 +13,8 @@ from visgail.learn.checkpoint import CheckpointError, save_checkpoint
 from visgail.learn.evaluate import evaluate, random_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
-from visgail.studies.all_games import (
-    BUDGETS,
-    HELDOUT,
-    AllGamesBudget,
-    demonstrations,
-    evaluate_games,
-    layout_seeds,
-    load_mission_policy,
-    mission_key,
-    run_all_games,
-)
+from visgail.studies.all_games import BUDGETS, AllGamesBudget, evaluate_games, load_mission_policy, run_all_games
+from visgail.studies.all_games_data import HELDOUT, demonstrations, layout_seeds, mission_key
 
 
 def test_heldout_sets_are_a_fifth_or_more_and_closed_under_the_flips_and_the_transpose():

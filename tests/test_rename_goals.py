@@ -14,7 +14,8 @@ from visgail.env.world import World
 from visgail.learn.augment import CUE_SWAPS, rename_goals, rename_mission, swap_cue_mission, swap_cues
 from visgail.learn.mission_bc import MissionBCConfig, train_bc
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
-from visgail.studies.all_games import HELDOUT, AllGamesBudget, demonstrations
+from visgail.studies.all_games import AllGamesBudget
+from visgail.studies.all_games_data import HELDOUT, demonstrations
 
 SMALL = MissionPolicyConfig(keypoints=4, anchors=2, cell_hidden=8, embed=8, mission_hidden=16, mix_hidden=32, memory=4)
 

@@ -38,7 +38,8 @@ from visgail.env.games import GAME_CLASSES, Layout
 from visgail.env.world import cell_of
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
 from visgail.learn.mission_bc import MissionEnvPolicy
-from visgail.studies.all_games import DEMO_SEED_STRIDE, EVAL_SEED, layout_seeds, load_mission_policy
+from visgail.studies.all_games import EVAL_SEED, load_mission_policy
+from visgail.studies.all_games_data import DEMO_SEED_STRIDE, layout_seeds
 
 DETOUR: int = 4
 """Extra moves on a leg above which it counts as a detour."""

@@ -26,7 +26,8 @@ from visgail.env.constants import ACTION_TYPES
 from visgail.env.games import Layout
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
 from visgail.learn.mission_bc import MissionEnvPolicy
-from visgail.studies.all_games import EVAL_SEED, layout_seeds, load_mission_policy
+from visgail.studies.all_games import EVAL_SEED, load_mission_policy
+from visgail.studies.all_games_data import layout_seeds
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))  # detours.py, a script beside this one
 from detours import PathRecorder  # noqa: E402

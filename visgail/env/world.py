@@ -74,8 +74,17 @@ class World:
     def reset_worlds(self, index: Sequence[int] | np.ndarray) -> None:
         """Draw a new layout for each world in ``index`` from its own generator."""
         index = np.asarray(index, dtype=np.int64)
-        for i in index:
-            layout = self.game.sample(self.rngs[i], goal_pos=self.goal_pos, spawn_radius=self.spawn_radius)
+        draw = self.game.sample
+        layouts = [draw(self.rngs[i], goal_pos=self.goal_pos, spawn_radius=self.spawn_radius) for i in index]
+        self.place(index, layouts)
+
+    def place(self, index: Sequence[int] | np.ndarray, layouts: Sequence[Layout]) -> None:
+        """Start world ``index[k]`` on ``layouts[k]`` (a layout of this world's game), as
+        ``reset_worlds`` does with the layouts it draws; the worlds' generators are untouched."""
+        index = np.asarray(index, dtype=np.int64)
+        if len(layouts) != len(index):
+            raise ValueError(f"place got {len(layouts)} layouts for {len(index)} worlds")
+        for i, layout in zip(index, layouts):
             self.layouts[i] = layout
             self.missions[i] = layout.mission
             self.static[i] = 0

@@ -128,7 +128,7 @@ class Episodes:
     ``(N,)`` int64 or ``(N, 2)`` float32, ``starts`` ``(E + 1,)`` (episode ``e`` is rows
     ``starts[e]:starts[e + 1]``), ``missions`` ``E`` strings, ``games`` ``(E,)``;
     ``groups`` ``(E,)`` int64 or None: episodes of one group are alternative versions of one
-    demonstration (Game 2's renamings, ``visgail.studies.all_games.demonstrations``), of
+    demonstration (Game 2's renamings, ``visgail.studies.all_games_data.demonstrations``), of
     which ``train_bc`` shows one, drawn anew each epoch (``draw``); None: every episode is
     its own."""
 
