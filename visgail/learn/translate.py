@@ -6,7 +6,9 @@ move. So a demonstration of one of them with every object, the start and the who
 moved by the same ``(dx, dy)`` cells is a demonstration of the moved layout, as long as
 nothing leaves the grid: the same moves pass the same waypoints at the same steps, under
 the same mission. The policy reads each cell's ``(x, y)`` (``visgail.learn.keypoints``), so a
-moved copy is a new input with the same moves.
+moved copy is a new input with the same moves. The idea is the random shifts of image-based
+RL (RAD, Laskin et al. 2020; DrQ, Kostrikov et al. 2020), made exact for the grid: whole cells,
+and only where the rules do not see the move.
 
 ``translate`` makes such copies by replaying each trajectory's recorded moves from its moved
 layout in the game's own world (``visgail.env.world.World``, the one implementation of the
