@@ -97,3 +97,24 @@ def test_bad_input_is_refused_before_any_run(args, match, capsys):
     with pytest.raises(SystemExit) as e:
         detours.main(args)
     assert e.value.code == 2 and match.replace("\\", "") in capsys.readouterr().err.replace("\\", "")
+
+
+def test_order_errors_name_a_target_before_its_turn_and_a_return_to_a_passed_one():
+    layout = get_game(2).sample(np.random.default_rng(3))
+    wp1, wp2 = (tuple(int(v) for v in c) for c in layout.waypoints)
+    ys, xs = np.nonzero(layout.region)
+    goal = (int(xs[0]), int(ys[0]))
+    in_order = [layout.agent] + [wp1] + [wp2]
+    assert detours.order_errors(layout, in_order) == (False, False)
+    assert detours.order_errors(layout, [layout.agent, goal, wp1, wp2]) == (True, False)  # the last goal first
+    assert detours.order_errors(layout, [layout.agent, wp1, wp2, wp1]) == (False, True)  # back on the first
+    assert detours.order_errors(layout, [layout.agent, wp1, wp2, wp2]) == (False, False)  # still on the one just left
+
+
+def test_the_expert_makes_no_order_error_and_a_random_walk_does():
+    seeds = detours.layout_list(2, 30, "fresh", 0)
+    s = detours.detours(expert_policy(seed=0), 2, seeds, action_type="discrete")["order"]
+    assert s["worst_tenth"] is None and s["detoured"] == 0.0 and s["early"] is None and s["early_others"] < 0.5
+    r = detours.detours(RandomMoves(), 2, seeds, action_type="discrete")["order"]
+    assert r["detoured"] > 0.9 and r["early"] > 0.5 and 0.1 < r["worst_tenth"] < 1.0
+    assert "worst 10% of episodes" in detours._order_line(r)

@@ -13,7 +13,10 @@ policy and game: success, mean steps, the fewest moves, and per leg its mean ext
 and the share of episodes with more than ``DETOUR`` extra (failed episodes count up to
 the leg they did not finish). Game 4 (the indicator: red means the far corner first) is
 also split by the indicator's colour, with the red episodes that stepped on Goal0 before
-the corner (the wrong plan, repaired by walking on).
+the corner (the wrong plan, repaired by walking on). For games with waypoints a second
+line says how concentrated the extra moves are (the worst 10% of episodes' share) and how
+often the episodes more than ``DETOUR`` over the fewest stood on a target before its turn
+or came back onto one already passed (``order_errors``).
 
 ``--layouts fresh``: notebook 08's evaluation layouts (``layout_seeds`` from
 ``EVAL_SEED``, held-out missions excluded); ``--layouts train``: the layouts of seed
@@ -34,7 +37,7 @@ import numpy as np
 
 from visgail.env.constants import ACTION_TYPES, Obj
 from visgail.env.expert import find_world
-from visgail.env.games import GAME_CLASSES, Layout
+from visgail.env.games import GAME_CLASSES, Layout, get_game
 from visgail.env.world import cell_of
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
 from visgail.learn.mission_bc import MissionEnvPolicy
@@ -86,12 +89,49 @@ def leg_extras(layout: Layout, path: list[tuple[int, int]], steps: int, success:
     return out
 
 
+def order_errors(layout: Layout, path: list[tuple[int, int]]) -> tuple[bool, bool]:
+    """Whether ``path`` stood on a target before its turn (``early``: a later waypoint, or the
+    region's cell of a one-cell region, before the ones named before it), and whether it
+    came back onto a waypoint already passed, other than the one it just left (``back``)."""
+    ys, xs = np.nonzero(layout.region)
+    targets = [tuple(wp) for wp in layout.waypoints] + ([(int(xs[0]), int(ys[0]))] if len(xs) == 1 else [])
+    k, early, back = 0, False, False
+    for cell in path:
+        if k < len(targets) and cell == targets[k]:
+            k += 1
+        elif cell in targets[k + 1 :]:
+            early = True
+        elif cell in targets[: max(k - 1, 0)]:
+            back = True
+    return early, back
+
+
+def _order(layouts: list[Layout], paths: list, extra: np.ndarray) -> dict[str, Any]:
+    """How concentrated the extra moves are, and the order errors of the episodes with more
+    than ``DETOUR`` of them against the others'."""
+    worst = np.sort(extra)[::-1]
+    errors = np.array([order_errors(lay, path) for lay, path in zip(layouts, paths)], dtype=bool).reshape(-1, 2)
+    bad = extra > DETOUR
+    share = lambda rows, col: float(errors[rows, col].mean()) if rows.any() else None  # noqa: E731
+    return {
+        "worst_tenth": float(worst[: max(len(worst) // 10, 1)].sum() / worst.sum()) if worst.sum() > 0 else None,
+        "detoured": float(bad.mean()),
+        "early": share(bad, 0),
+        "back": share(bad, 1),
+        "early_others": share(~bad, 0),
+    }
+
+
 def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str) -> dict[str, Any]:
     """``policy`` for one episode on each layout ``seeds`` of ``game``: ``success``,
     ``steps`` and ``fewest`` (means), ``legs`` (per leg: ``extra``, its mean over the
     episodes that finished it, and ``detours``, the share of those with more than
     ``DETOUR``), and for Game 4 ``red`` / ``green`` (the same by the indicator's colour)
-    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner)."""
+    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner); for games
+    with waypoints, ``order``: ``worst_tenth`` (the share of all extra moves in the worst 10%
+    of episodes), ``detoured`` (the share of episodes more than ``DETOUR`` over the fewest
+    moves) and, among those, ``early`` and ``back`` (``order_errors``), with
+    ``early_others`` for the rest (a shortest path may cross a later target)."""
     rec = PathRecorder(policy, len(seeds))
     res = evaluate(rec, game, len(seeds), obs_type="image", action_type=action_type, seed=seeds)
     runs = zip(rec.layouts, rec.paths, res.steps, res.successes)
@@ -114,6 +154,9 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
         }
 
     out = summary(list(range(len(seeds))))
+    if get_game(game).max_waypoints:
+        extra = res.steps - np.array([lay.optimal_moves() for lay in rec.layouts])
+        out["order"] = _order(rec.layouts, rec.paths, extra.astype(float))
     if game == 4:
         red = [i for i, lay in enumerate(rec.layouts) if any(o is Obj.INDICATOR_RED for o, _, _ in lay.objects)]
         green = sorted(set(range(len(seeds))) - set(red))
@@ -147,6 +190,13 @@ def _line(name: str, s: dict[str, Any]) -> str:
     )
     return (f"{name}: n {s['n']}, success {100 * s['success']:.1f}%, {s['steps']:.2f} steps (fewest "
             f"{s['fewest']:.2f}); extra moves per leg (share over {DETOUR}): {legs}")  # fmt: skip
+
+
+def _order_line(o: dict[str, Any]) -> str:
+    pct = lambda v: "-" if v is None else f"{100 * v:.0f}%"  # noqa: E731
+    return (f"worst 10% of episodes: {pct(o['worst_tenth'])} of the extra moves; {pct(o['detoured'])} over "
+            f"{DETOUR} extra, of which on a target before its turn {pct(o['early'])}, back on a passed one "
+            f"{pct(o['back'])} (the others before its turn: {pct(o['early_others'])})")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -185,6 +235,8 @@ def main(argv: list[str] | None = None) -> int:
         for name, make, action_type in rows:
             s = detours(make(), game, seeds, action_type=action_type)
             print("  " + _line(f"{name} ({action_type})", s))
+            if "order" in s:
+                print("    " + _order_line(s["order"]))
             if game == 4:
                 for colour in ("red", "green"):
                     print("    " + _line(colour, s[colour]))
