@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from visgail.studies.all_games import BUDGETS, VARIANTS, run_all_games
+from visgail.studies.all_games import BUDGETS, VARIANTS, load_mission_policy, run_all_games
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tools"))
@@ -109,3 +109,15 @@ def test_a_quick_probe_prints_every_game_and_resumes_from_its_cache(tmp_path, ca
     assert tool.main(argv) == 0  # read from the cache, not recomputed
     assert capsys.readouterr().out.split("CPU-s")[0] == first.split("CPU-s")[0]
     assert {p: p.stat().st_mtime_ns for p in (tmp_path / "cache").rglob("*.json")} == files
+
+
+def test_save_weights_keeps_each_runs_policy_where_it_says(tmp_path, capsys, one_thread):
+    argv = ["--budget", "quick", "--workers", "1", "--save-weights", "--out", str(tmp_path / "cache"),
+            "--data-dir", str(tmp_path / "data")]  # fmt: skip
+    assert tool.main(argv) == 0
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.strip().startswith("weights:"))
+    path = Path(line.split("weights:")[1].strip())
+    assert path == tool.weights_dir((tmp_path / "cache").resolve(), "film", "discrete", "quick", [], 0) / "bc.pt"
+    assert load_mission_policy(path).discrete and (path.parent / "dagger.pt").is_file()
+    other = tool.weights_dir(tmp_path, "film", "discrete", "quick", ["bc.tbptt=2"], 0)
+    assert other != tool.weights_dir(tmp_path, "film", "discrete", "quick", [], 0)  # settings apart

@@ -2,6 +2,7 @@
 
     python tools/probe_all_games.py --set bc.tbptt=64 --seeds 0 1
         [--variant film] [--action-type discrete] [--budget full] [--workers 2] [--out DIR] [--data-dir DIR]
+        [--save-weights]
 
 Runs ``visgail.studies.all_games.run_all_games(variant, seed, action_type=..., budget=B)``
 for each seed, where ``B`` is ``BUDGETS[--budget]`` with each ``--set`` applied:
@@ -19,12 +20,15 @@ torch thread each, as notebook 08's), cached under ``--out`` (default
 ``runs/probes/all_games``): an interrupted probe resumes, and a finished one prints again
 without recomputing. Printed per seed: every game's success and steps over the noisy
 expert's after BC (and after DAgger for ``film``), the held-out missions, the final BC
-training loss and the run's CPU time.
+training loss and the run's CPU time. With ``--save-weights`` each run also keeps its
+weights (``weights_dir``), and their paths are printed, for ``tools/detours.py`` and
+``tools/first_goal.py``.
 """
 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 from dataclasses import asdict, fields, replace
@@ -94,15 +98,31 @@ def policy_config(variant: str, settings: list[str]) -> MissionPolicyConfig | No
 
 
 def probe(
-    variant: str, seed: int, action_type: str, base: str, settings: list[str], data_dir: str | None = None
+    variant: str,
+    seed: int,
+    action_type: str,
+    base: str,
+    settings: list[str],
+    data_dir: str | None = None,
+    save_dir: str | None = None,
 ) -> dict:
-    """One probe run (a sweep job: its arguments are its cache key)."""
+    """One probe run (a sweep job: its arguments are its cache key); with ``save_dir``, the
+    agent's weights go there as ``run_all_games(save_dir=...)`` writes them."""
     import torch
 
     torch.set_num_threads(1)
     budget = apply_settings(BUDGETS[base], settings)
     config = policy_config(variant, settings)
-    return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir, policy_config=config)
+    return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir, policy_config=config,
+                         save_dir=save_dir)  # fmt: skip
+
+
+def weights_dir(out: Path, variant: str, action_type: str, base: str, settings: list[str], seed: int) -> Path:
+    """Where ``--save-weights`` puts one run's ``bc.pt`` (and ``dagger.pt``): under ``out``,
+    one folder per variant, action type and set of settings (named by a digest of the
+    budget and the settings), one per seed."""
+    digest = hashlib.sha256(json.dumps([base, settings]).encode()).hexdigest()[:10]
+    return out / "weights" / f"{variant}_{action_type}-{digest}" / f"seed{seed}"
 
 
 def summary(result: dict) -> str:
@@ -135,6 +155,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--workers", type=int, default=2, help="processes, one run and one torch thread each")
     p.add_argument("--out", type=Path, default=RUNS / "probes" / "all_games", help="the sweep cache")
     p.add_argument("--data-dir", default=None, help="the expert demonstrations' cache (default: data/)")
+    p.add_argument("--save-weights", action="store_true", help="also keep each run's weights under --out/weights/ "
+                   "(for tools/detours.py and tools/first_goal.py); keyed apart from the runs without")  # fmt: skip
     args = p.parse_args(argv)
     if args.variant not in VARIANTS:
         p.error(f"unknown --variant {args.variant!r}: choose one of {list(VARIANTS)}")
@@ -152,12 +174,19 @@ def main(argv: list[str] | None = None) -> int:
     data_dir = None if args.data_dir is None else str(Path(args.data_dir).resolve())
     jobs = [dict(variant=args.variant, seed=s, action_type=args.action_type, base=args.budget, settings=args.settings,
                  data_dir=data_dir) for s in args.seeds]  # fmt: skip
+    if args.save_weights:
+        for job in jobs:
+            parts = (args.variant, args.action_type, args.budget, args.settings, job["seed"])
+            where = weights_dir(args.out.resolve(), *parts)
+            job["save_dir"] = str(where)
     desc = f"{args.variant} {args.action_type} {' '.join(args.settings) or '(as notebook 08)'}"
     context = {"budget": asdict(budget)} | ({} if config is None else {"policy": asdict(config)})
     results = run_sweep(probe, jobs, cache_dir=args.out, workers=args.workers, desc=desc, context=context)
     print(desc)
-    for r in results:
+    for job, r in zip(jobs, results):
         print(summary(r))
+        if "save_dir" in job:
+            print(f"  weights: {Path(job['save_dir']) / 'bc.pt'}")
     return 0
 
 
