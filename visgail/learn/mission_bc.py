@@ -130,7 +130,9 @@ class Episodes:
     ``groups`` ``(E,)`` int64 or None: episodes of one group are alternative versions of one
     demonstration (Game 2's renamings, ``visgail.studies.all_games_data.demonstrations``), of
     which ``train_bc`` shows one, drawn anew each epoch (``draw``); None: every episode is
-    its own."""
+    its own. ``trained`` ``(N,)`` bool or None: whether each state's action is trained (a
+    state shown but not trained still steps the memory: ``visgail.learn.recovery``'s walks
+    to a goal out of turn); None: every state's is."""
 
     cells: torch.Tensor
     actions: torch.Tensor
@@ -138,6 +140,7 @@ class Episodes:
     missions: list[str]
     games: np.ndarray
     groups: np.ndarray | None = None
+    trained: torch.Tensor | None = None
 
     def __len__(self) -> int:
         return len(self.missions)
@@ -158,8 +161,11 @@ class Episodes:
         return np.diff(self.starts)
 
     @classmethod
-    def from_dataset(cls, ds: ExpertDataset, keep: Sequence[int], policy: MissionPolicy) -> Episodes:
-        """Trajectories ``keep`` of an image dataset (frames pooled by ``policy.prepare``)."""
+    def from_dataset(
+        cls, ds: ExpertDataset, keep: Sequence[int], policy: MissionPolicy, trained: np.ndarray | None = None
+    ) -> Episodes:
+        """Trajectories ``keep`` of an image dataset (frames pooled by ``policy.prepare``);
+        ``trained``: ``(len(ds.actions),)`` bool, whether each row's action is trained (None: all)."""
         rows = np.concatenate([np.arange(ds.episode_starts[i], ds.episode_starts[i + 1]) for i in keep])
         with torch.no_grad():
             cells = torch.cat([policy.prepare(torch.from_numpy(ds.observations[rows[a : a + 4096]]))
@@ -171,6 +177,7 @@ class Episodes:
             starts=np.concatenate([[0], np.cumsum(lengths)]).astype(np.int64),
             missions=[ds.missions[i] for i in keep],
             games=np.full(len(keep), ds.meta.game, dtype=np.int64),
+            trained=None if trained is None else torch.from_numpy(np.asarray(trained, dtype=bool)[rows]),
         )
 
     @classmethod
@@ -196,6 +203,11 @@ class Episodes:
             missions=[m for p in parts for m in p.missions],
             games=np.concatenate([p.games for p in parts]),
             groups=groups,
+            trained=None
+            if all(p.trained is None for p in parts)
+            else torch.cat(
+                [torch.ones(len(p.actions), dtype=torch.bool) if p.trained is None else p.trained for p in parts]
+            ),
         )
 
     def batch(self, index: np.ndarray, *, repeat: float = 0.0, rng: np.random.Generator | None = None) -> EpisodeBatch:
@@ -223,7 +235,9 @@ class Episodes:
             steps[j, : len(shown)] = torch.from_numpy(shown)
             steps[j, len(shown) :] = len(r) - 1  # padding shows the last state again, computed already
             actions[j, : len(shown)] = self.actions[self.starts[e] + shown]
-            mask[j, np.cumsum(r) - 1] = True
+            mask[j, np.cumsum(r) - 1] = (
+                True if self.trained is None else self.trained[self.starts[e] : self.starts[e + 1]]
+            )
         return EpisodeBatch(cells, None if repeat == 0 else steps, actions, mask, [self.missions[e] for e in index])
 
 
@@ -274,7 +288,7 @@ def episode_loss(policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=Non
         else:
             out, hidden = policy.unroll(batch.cells, mission, hidden, steps=batch.steps[:, a:z])
         nll = -policy.distribution(out).log_prob(batch.actions[:, a:z])  # (B, chunk)
-        loss = (nll * batch.mask[:, a:z]).sum() / count
+        loss = (nll * batch.mask[:, a:z]).sum() / max(count, 1)  # no trained step: a zero loss
         if opt is not None:
             opt.zero_grad(set_to_none=True)
             loss.backward()

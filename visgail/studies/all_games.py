@@ -91,6 +91,10 @@ class AllGamesBudget:
     """With ``translate``: the games moved (a subset of ``TRANSLATABLE_GAMES``)."""
     translations: int = 8
     """With ``translate``: the versions of each demonstration, itself included."""
+    recover: tuple[str, ...] = ()
+    """Action types (discrete only) whose Game 2 demonstrations also come in a version with a
+    detour to a goal out of turn and the walk back (``demonstrations(recover=True)``,
+    ``visgail.learn.recovery``), one version of each drawn per epoch."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
@@ -111,6 +115,8 @@ class AllGamesBudget:
         if isinstance(self.translate_games, (str, int)) or not set(self.translate_games) <= set(TRANSLATABLE_GAMES):
             allowed = list(TRANSLATABLE_GAMES)
             raise ValueError(f"translate_games must be a tuple of games from {allowed}, got {self.translate_games!r}")
+        if isinstance(self.recover, str) or not set(self.recover) <= {"discrete"}:
+            raise ValueError(f"recover must be () or ('discrete',), got {self.recover!r}")
         if isinstance(self.translations, bool) or not isinstance(self.translations, int) or self.translations < 1:
             raise ValueError(f"translations must be an integer >= 1, got {self.translations!r}")
 
@@ -262,7 +268,7 @@ def run_all_games(
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
-                        translations=b.versions(g, action_type),
+                        translations=b.versions(g, action_type), recover=action_type in b.recover,
                         **b.dart_kwargs(g, action_type),
                         swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip

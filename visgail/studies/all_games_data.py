@@ -23,6 +23,7 @@ from visgail.env.games import Layout, get_game
 from visgail.learn.augment import CUE_SWAPS, RENAMEABLE_GAMES, mirror_augment, rename_goals, swap_cues, symmetry_count
 from visgail.learn.mission_bc import Episodes
 from visgail.learn.mission_policy import MissionPolicy
+from visgail.learn.recovery import RECOVERABLE_GAMES, recoveries
 from visgail.learn.translate import translate
 
 
@@ -80,6 +81,8 @@ def layout_seeds(game: int, n: int, *, start: int, heldout: bool) -> list[int]:
 
 TRANSLATE_SEED: int = 11
 """Joins ``(seed, game)`` in the generator that draws the moved copies' shifts."""
+RECOVER_SEED: int = 12
+"""Joins ``(seed, game)`` in the generator that draws the recovery episodes' mistakes."""
 
 
 def demonstrations(
@@ -94,6 +97,7 @@ def demonstrations(
     rename: bool = False,
     every_renaming: bool = False,
     translations: int = 1,
+    recover: bool = False,
     dart_noise_std: float | None = None,
     dart_keep_shortening: bool = False,
     swap: bool = False,
@@ -117,6 +121,10 @@ def demonstrations(
     shifts drawn anew from ``(seed, game, TRANSLATE_SEED)``), each copy then augmented as
     the original; each episode and its ``k - 1`` moved versions form a group (with one
     renaming drawn, its renamings too), so an epoch shows one of them and costs the same.
+    With ``recover`` (games in ``visgail.learn.recovery.RECOVERABLE_GAMES``, else ignored;
+    discrete moves without DART), one more version of each: the trajectory with a detour to a goal out of
+    turn and the walk back (``recoveries``, drawn from ``(seed, game, RECOVER_SEED)``; the
+    detour shown, not trained), grouped with the others the same way.
     With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
     noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``),
     with ``dart_keep_shortening`` only where its own move did not bring it nearer its target
@@ -143,28 +151,33 @@ def demonstrations(
         raise RuntimeError(f"game {game}: only {len(keep)} of {draw} demonstrations are not held out, need {n}")
     augment = dict(mirror=mirror, transpose=transpose, rename=rename and game in RENAMEABLE_GAMES,
                    every_renaming=every_renaming, swap=swap and game in CUE_SWAPS)  # fmt: skip
-    if translations == 1:
+    recover = recover and game in RECOVERABLE_GAMES
+    if translations == 1 and not recover:
         return _augmented(ds, game, layouts, keep, policy, **augment)
     rng = np.random.default_rng([seed, game, TRANSLATE_SEED])
-    versions = [_augmented(d, game, layouts, keep, policy, **augment)
-                for d in [ds] + [translate(ds, layouts, rng) for _ in range(translations - 1)]]  # fmt: skip
+    sources = [(ds, None)] + [(translate(ds, layouts, rng), None) for _ in range(translations - 1)]
+    if recover:
+        sources.append(recoveries(ds, layouts, np.random.default_rng([seed, game, RECOVER_SEED])))
+    versions = [_augmented(d, game, layouts, keep, policy, trained=m, **augment) for d, m in sources]
     own = [np.arange(len(v)) if v.groups is None else v.groups for v in versions]  # the same in every version
     return Episodes.concat([replace(v, groups=None) for v in versions], groups=np.concatenate(own))
 
 
 def _augmented(ds, game: int, layouts: list[Layout], keep: list[int], policy: MissionPolicy, *, mirror: bool,
-               transpose: bool, rename: bool, every_renaming: bool, swap: bool) -> Episodes:  # fmt: skip
+               transpose: bool, rename: bool, every_renaming: bool, swap: bool,
+               trained: np.ndarray | None = None) -> Episodes:  # fmt: skip
     """Trajectories ``keep`` of ``ds`` (drawn from ``layouts``) under ``demonstrations``'
     symmetries, renamings and cue swaps (``rename`` and ``swap`` already limited to the games
-    they apply to)."""
+    they apply to); ``trained``: per row of ``ds``, whether its action is trained (None: all)."""
     draw = len(layouts)
     if mirror:
         copies = symmetry_count(mirror=mirror, transpose=transpose)
         ds, keep = mirror_augment(ds, transpose=transpose), [k * draw + i for k in range(copies) for i in keep]
+        trained = None if trained is None else np.tile(trained, copies)  # the copies follow one another
     if swap:
-        return Episodes.concat([Episodes.from_dataset(d, keep, policy) for d in (ds, swap_cues(ds))])
+        return Episodes.concat([Episodes.from_dataset(d, keep, policy, trained) for d in (ds, swap_cues(ds))])
     if not rename:
-        return Episodes.from_dataset(ds, keep, policy)
+        return Episodes.from_dataset(ds, keep, policy, trained)
     held, allowed = HELDOUT.get(game, frozenset()), {}
     for i in {j % draw for j in keep}:  # the renamings (goal k -> p[k]) that keep i's order out of held
         order = mission_key(game, layouts[i])
@@ -175,5 +188,5 @@ def _augmented(ds, game: int, layouts: list[Layout], keep: list[int], policy: Mi
         renames = [(0, 1, 2)] * ds.n_trajectories
         for j in keep:
             renames[j] = allowed[j % draw][r]
-        parts.append(Episodes.from_dataset(rename_goals(ds, renames), keep, policy))
+        parts.append(Episodes.from_dataset(rename_goals(ds, renames), keep, policy, trained))
     return Episodes.concat(parts, groups=None if every_renaming else np.tile(np.arange(len(keep)), alternatives))

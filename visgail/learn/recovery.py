@@ -1,0 +1,153 @@
+"""Game 2's demonstrations with a detour to a goal out of turn and the walk back (beyond the
+paper; notebook 08).
+
+Notebook 08's agent loses most of its Game 2 steps in a minority of episodes that go to a
+goal out of turn and walk back (``tools/detours.py``); the expert's demonstrations go in
+order and never show a recovery. ``recoveries`` builds one from each Game 2 trajectory
+``S -> A -> B -> C`` (``A`` and ``B`` the waypoints, ``C`` the last goal), with one of two
+mistakes drawn:
+
+- ``"second"``: ``S -> A`` as recorded; ``A -> C``, a walk to the last goal (shown, not
+  trained); ``C -> B``, the recorded ``B -> C`` leg walked backwards (trained); ``B -> C`` as
+  recorded (trained);
+- ``"first"``: ``S -> B``, a walk to the second goal (shown, not trained); ``B -> A``, the
+  recorded ``A -> B`` leg walked backwards (trained); ``A -> B -> C`` as recorded (trained).
+
+A walk goes along one axis, then the other (the order drawn), and may not stand on the goal
+due next on its way (it would count as visited); a trajectory with no such walk for either
+mistake is kept as it is. Labels: a recorded leg walked backwards is a shortest path the other
+way, each move the opposite of a recorded one. The noisy expert walks shortest paths to its
+current target on this obstacle-free grid (its noise only picks among them), so these are moves
+it makes; the construction uses that property of the expert, not a query of it. The walk's
+moves are inputs only: the memory steps through them, the loss does not see them
+(``Episodes.trained``). Frames come from replaying the moves in the game's own world, as in
+``visgail.learn.translate``, and an episode that does not end exactly at its last move is not used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import replace
+
+import numpy as np
+
+from visgail.env.constants import ACTION_DELTAS, IMAGE_SIZE
+from visgail.env.datasets import ExpertDataset
+from visgail.env.games import Layout, get_game
+from visgail.env.world import World
+from visgail.learn.translate import replay
+
+RECOVERABLE_GAMES: tuple[int, ...] = (2,)
+"""Games whose demonstrations ``recoveries`` takes: two waypoints and a one-cell last goal, no obstacle."""
+MISTAKES: tuple[str, ...] = ("second", "first")
+Cell = tuple[int, int]
+
+
+def _action(delta: Sequence[int]) -> int:
+    return next(a for a, d in enumerate(ACTION_DELTAS) if tuple(int(v) for v in d) == tuple(delta))
+
+
+def walk(start: Cell, end: Cell, x_first: bool) -> tuple[list[Cell], list[int]]:
+    """The cells stood on before each move, and the moves, of a walk from ``start`` to ``end``
+    along x then y (``x_first``) or y then x."""
+    cells, moves, (x, y) = [], [], start
+    for axis in (0, 1) if x_first else (1, 0):
+        while (x, y)[axis] != end[axis]:
+            step = [0, 0]
+            step[axis] = int(np.sign(end[axis] - (x, y)[axis]))
+            cells.append((x, y))
+            moves.append(_action(step))
+            x, y = x + step[0], y + step[1]
+    return cells, moves
+
+
+def backwards(cells: Sequence[Cell], moves: Sequence[int], end: Cell) -> tuple[list[Cell], list[int]]:
+    """The leg that stood on ``cells`` before ``moves`` and arrived at ``end``, walked from
+    ``end`` back to ``cells[0]``: the cells before each move, and the moves (each the opposite
+    of a recorded one, in reverse order)."""
+    there = [*cells[1:], end]
+    return [there[j] for j in reversed(range(len(moves)))], [
+        _action(-np.asarray(ACTION_DELTAS[m])) for m in reversed(moves)
+    ]
+
+
+def _recover(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, x_first: bool):
+    """(moves, trained) of ``mistake``'s episode on one trajectory, or None where its walk
+    stands on the goal due next."""
+    (a, b), c = (
+        (tuple(int(v) for v in w) for w in layout.waypoints),
+        tuple(int(v[0]) for v in np.nonzero(layout.region)[::-1]),
+    )
+    cells = [tuple(int(v) for v in p) for p in path]
+    ia = cells.index(a)
+    ib = cells.index(b, ia)
+    legs = {1: (cells[:ia], list(moves[:ia])), 2: (cells[ia:ib], list(moves[ia:ib])), 3: (cells[ib:], list(moves[ib:]))}
+    if mistake == "second":
+        wrong, wrong_moves = walk(a, c, x_first)
+        if b in wrong[1:]:
+            return None
+        _, back = backwards(*legs[3], c)
+        parts = [(legs[1][1], True), (wrong_moves, False), (back, True), (legs[3][1], True)]
+    else:
+        wrong, wrong_moves = walk(cells[0], b, x_first)
+        if a in wrong[1:]:
+            return None
+        _, back = backwards(*legs[2], b)
+        parts = [(wrong_moves, False), (back, True), (legs[2][1] + legs[3][1], True)]
+    return (np.array([m for ms, _ in parts for m in ms], dtype=np.int64),
+            np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
+
+
+def recoveries(
+    dataset: ExpertDataset, layouts: Sequence[Layout], rng: np.random.Generator
+) -> tuple[ExpertDataset, np.ndarray]:
+    """``dataset`` with each successful trajectory replaced by a recovery episode (the module
+    docstring; the mistake and the walk's axis order drawn from ``rng``, the other tried where
+    the first walk stands on the goal due next), and ``trained`` ``(rows,)`` bool: whether each
+    row's action is trained. A trajectory without one stays as it is, all trained.
+
+    ``layouts[i]``: the layout trajectory ``i`` started from. ``dataset``: an image dataset of a
+    game in ``RECOVERABLE_GAMES`` with discrete moves that are the moves taken; anything else
+    raises a ``ValueError``."""
+    meta = dataset.meta
+    if meta.game not in RECOVERABLE_GAMES:
+        raise ValueError(f"recoveries takes only games {list(RECOVERABLE_GAMES)}, got game {meta.game}")
+    if meta.obs_type != "image" or meta.action_type != "discrete" or meta.clean_labels:
+        got = f"{meta.obs_type!r}, {meta.action_type!r}, clean_labels={meta.clean_labels}"
+        raise ValueError(f"recoveries replays the moves taken: it needs obs_type 'image', action_type 'discrete' "
+                         f"and no DART labels, got {got}")  # fmt: skip
+    if len(layouts) != dataset.n_trajectories:
+        raise ValueError(f"recoveries needs one layout per trajectory: {dataset.n_trajectories}, got {len(layouts)}")
+    world = World(get_game(meta.game), 1, continuous=False, max_steps=meta.max_steps,
+                  image_scale=dataset.observations.shape[1] // IMAGE_SIZE)  # fmt: skip
+    obs, acts, pos, trained, starts = [], [], [], [], [0]
+    for i, layout in enumerate(layouts):
+        rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
+        path, moves = dataset.positions[rows], dataset.actions[rows]
+        built = None
+        if dataset.successes[i]:
+            first, order = int(rng.integers(len(MISTAKES))), bool(rng.integers(2))
+            for mistake, x_first in [(MISTAKES[first], order), (MISTAKES[first], not order),
+                                     (MISTAKES[1 - first], order), (MISTAKES[1 - first], not order)]:  # fmt: skip
+                out = _recover(layout, path, moves, mistake, x_first)
+                if out is None:
+                    continue
+                cells = _cells(layout.agent, out[0])
+                frames = replay(world, layout, cells, out[0], True)
+                if frames is not None:
+                    built = (frames, out[0], cells, out[1])
+                    break
+        if built is None:
+            built = (dataset.observations[rows], moves, path, np.ones(len(moves), dtype=bool))
+        obs.append(built[0]), acts.append(built[1]), pos.append(built[2]), trained.append(built[3])
+        starts.append(starts[-1] + len(built[1]))
+    out = replace(dataset, observations=np.concatenate(obs), actions=np.concatenate(acts).astype(dataset.actions.dtype),
+                  positions=np.concatenate(pos).astype(dataset.positions.dtype),
+                  episode_starts=np.asarray(starts, dtype=dataset.episode_starts.dtype))  # fmt: skip
+    return out, np.concatenate(trained)
+
+
+def _cells(start: Cell, moves: np.ndarray) -> np.ndarray:
+    """``(T, 2)`` float32: the cells stood on before each of ``moves`` from ``start``."""
+    steps = np.asarray(ACTION_DELTAS)[moves]
+    return (np.asarray(start) + np.concatenate([[[0, 0]], np.cumsum(steps, axis=0)[:-1]])).astype(np.float32)
