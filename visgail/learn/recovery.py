@@ -31,11 +31,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from visgail.env.constants import ACTION_DELTAS, IMAGE_SIZE
+from visgail.env.constants import ACTION_DELTAS
 from visgail.env.datasets import ExpertDataset
-from visgail.env.games import Layout, get_game
-from visgail.env.world import World
-from visgail.learn.translate import replay
+from visgail.env.games import Layout
+from visgail.learn.translate import replay, replay_world
 
 RECOVERABLE_GAMES: tuple[int, ...] = (2,)
 """Games whose demonstrations ``recoveries`` takes: two waypoints and a one-cell last goal, no obstacle."""
@@ -109,17 +108,9 @@ def recoveries(
     ``layouts[i]``: the layout trajectory ``i`` started from. ``dataset``: an image dataset of a
     game in ``RECOVERABLE_GAMES`` with discrete moves that are the moves taken; anything else
     raises a ``ValueError``."""
-    meta = dataset.meta
-    if meta.game not in RECOVERABLE_GAMES:
-        raise ValueError(f"recoveries takes only games {list(RECOVERABLE_GAMES)}, got game {meta.game}")
-    if meta.obs_type != "image" or meta.action_type != "discrete" or meta.clean_labels:
-        got = f"{meta.obs_type!r}, {meta.action_type!r}, clean_labels={meta.clean_labels}"
-        raise ValueError(f"recoveries replays the moves taken: it needs obs_type 'image', action_type 'discrete' "
-                         f"and no DART labels, got {got}")  # fmt: skip
-    if len(layouts) != dataset.n_trajectories:
-        raise ValueError(f"recoveries needs one layout per trajectory: {dataset.n_trajectories}, got {len(layouts)}")
-    world = World(get_game(meta.game), 1, continuous=False, max_steps=meta.max_steps,
-                  image_scale=dataset.observations.shape[1] // IMAGE_SIZE)  # fmt: skip
+    if dataset.meta.game not in RECOVERABLE_GAMES:
+        raise ValueError(f"recoveries takes only games {list(RECOVERABLE_GAMES)}, got game {dataset.meta.game}")
+    world = replay_world(dataset, layouts, "recoveries")
     obs, acts, pos, trained, starts = [], [], [], [], [0]
     for i, layout in enumerate(layouts):
         rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])

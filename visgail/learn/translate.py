@@ -85,6 +85,21 @@ def replay(
     return np.stack(frames)
 
 
+def replay_world(dataset: ExpertDataset, layouts: Sequence[Layout], what: str) -> World:
+    """A one-world ``World`` of ``dataset``'s game to ``replay`` its trajectories in; a
+    ``ValueError`` naming ``what`` unless ``dataset`` is an image dataset of discrete moves that
+    are the moves taken (no DART labels) with one of ``layouts`` per trajectory."""
+    meta = dataset.meta
+    if meta.obs_type != "image" or meta.action_type != "discrete" or meta.clean_labels:
+        got = f"{meta.obs_type!r}, {meta.action_type!r}, clean_labels={meta.clean_labels}"
+        need = "obs_type 'image', action_type 'discrete' and no DART labels"
+        raise ValueError(f"{what} replays the moves taken: it needs {need}, got {got}")
+    if len(layouts) != dataset.n_trajectories:
+        raise ValueError(f"{what} needs one layout per trajectory: {dataset.n_trajectories}, got {len(layouts)}")
+    return World(get_game(meta.game), 1, continuous=False, max_steps=meta.max_steps,
+                 image_scale=dataset.observations.shape[1] // IMAGE_SIZE)  # fmt: skip
+
+
 def translate(dataset: ExpertDataset, layouts: Sequence[Layout], rng: np.random.Generator) -> ExpertDataset:
     """``dataset`` with trajectory ``i`` moved by a shift drawn from ``rng`` among those of
     ``shifts(layouts[i], its positions)`` under which its replay retraces its path (``replay``),
@@ -94,19 +109,12 @@ def translate(dataset: ExpertDataset, layouts: Sequence[Layout], rng: np.random.
     ``layouts[i]``: the layout trajectory ``i`` started from. ``dataset``: an image dataset of
     a game in ``TRANSLATABLE_GAMES`` with discrete moves that are the moves taken
     (``meta.clean_labels`` False); anything else raises a ``ValueError``."""
-    meta = dataset.meta
-    if meta.game not in TRANSLATABLE_GAMES:
-        allowed = list(TRANSLATABLE_GAMES)
-        raise ValueError(f"game {meta.game} changes under a move of its layout: translate takes only games {allowed}")
-    if meta.obs_type != "image" or meta.action_type != "discrete" or meta.clean_labels:
-        got = f"{meta.obs_type!r}, {meta.action_type!r}, clean_labels={meta.clean_labels}"
-        need = "obs_type 'image', action_type 'discrete' and no DART labels"
-        raise ValueError(f"translate replays the moves taken: it needs {need}, got {got}")
-    if len(layouts) != dataset.n_trajectories:
-        n = dataset.n_trajectories
-        raise ValueError(f"translate needs one layout per trajectory: {n}, got {len(layouts)}")
-    world = World(get_game(meta.game), 1, continuous=False, max_steps=meta.max_steps,
-                  image_scale=dataset.observations.shape[1] // IMAGE_SIZE)  # fmt: skip
+    allowed = list(TRANSLATABLE_GAMES)
+    if dataset.meta.game not in TRANSLATABLE_GAMES:
+        raise ValueError(
+            f"game {dataset.meta.game} changes under a move of its layout: translate takes only games {allowed}"
+        )
+    world = replay_world(dataset, layouts, "translate")
     obs, positions = dataset.observations.copy(), dataset.positions.copy()
     for i, layout in enumerate(layouts):
         rows = slice(dataset.episode_starts[i], dataset.episode_starts[i + 1])
