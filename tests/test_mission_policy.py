@@ -197,6 +197,47 @@ def test_an_unknown_lr_schedule_is_a_clear_error():
         MissionBCConfig(lr_schedule="linear")
 
 
+def _two_games(seed):
+    torch.manual_seed(seed)
+    policy = MissionPolicy(MissionPolicyConfig(memory=8), discrete=True)
+    images, missions = _frames(7, seed=seed)
+    data = Episodes(cells=policy.prepare(images), actions=torch.tensor([0, 1, 2, 3, 3, 2, 1]),
+                    starts=np.array([0, 5, 7]), missions=missions[:2], games=np.array([2, 9]))  # fmt: skip
+    return policy, data
+
+
+def test_loss_per_state_weighs_every_trained_state_alike():
+    policy, data = _two_games(4)
+    assert data.trained_steps(np.array([0, 1])) == 7 and data.trained_steps(np.array([1])) == 2
+    still = torch.optim.SGD(policy.parameters(), lr=0.0)  # a step that leaves the gradients to read
+    for episode, states in ((0, 5), (1, 2)):
+        batch, grads, sums = data.batch(np.array([episode])), [], []
+        for per in (None, 3.5):
+            total, count = episode_loss(policy, batch, 32, still, per=per)
+            grads.append(torch.cat([p.grad.flatten() for p in policy.parameters() if p.grad is not None]))
+            sums.append(total)
+            assert count == states
+        assert sums[1] == pytest.approx(sums[0], rel=1e-6)  # the summed NLL either way
+        # per batch, the episode's mean: its states weigh 1/states each; per state, 1/3.5 each
+        torch.testing.assert_close(grads[1], grads[0] * (states / 3.5))
+    with pytest.raises(ValueError, match="per must be a finite number > 0"):
+        episode_loss(policy, data.batch(np.array([0])), 32, per=0.0)
+    with pytest.raises(ValueError, match=r"loss_per 'token'.*batch.*state"):
+        MissionBCConfig(loss_per="token")
+
+
+def test_bc_with_loss_per_state_learns_and_differs_from_per_batch():
+    runs = {}
+    for loss_per in ("batch", "state"):
+        policy, data = _two_games(5)
+        config = MissionBCConfig(batch_episodes=1, lr=2e-3, loss_per=loss_per)
+        opt, history = torch.optim.Adam(policy.parameters(), lr=config.lr), []
+        train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+        assert history[-1]["train_loss"] < history[0]["train_loss"] and all(h["samples"] == 7 for h in history)
+        runs[loss_per] = _weights(policy)
+    assert not torch.equal(runs["batch"], runs["state"])
+
+
 def test_env_policy_resets_each_worlds_state_at_its_episode_start():
     import gymnasium as gym
 

@@ -39,6 +39,8 @@ from visgail.learn.mission_policy import MissionPolicy
 
 LR_SCHEDULES: tuple[str, ...] = ("constant", "cosine")
 """``MissionBCConfig.lr_schedule``'s choices."""
+LOSS_PER: tuple[str, ...] = ("batch", "state")
+"""``MissionBCConfig.loss_per``'s choices."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,14 @@ class MissionBCConfig:
     """``"constant"``: ``lr`` every epoch. ``"cosine"``: epoch ``e`` of a ``train_bc`` call of
     ``E`` epochs runs at ``lr * (1 + cos(pi * e / E)) / 2`` (cosine annealing without
     restarts, Loshchilov & Hutter 2017, stepped per epoch), from ``lr`` down towards 0."""
+    loss_per: str = "batch"
+    """How a batch's summed negative log-likelihood is scaled. ``"batch"``: divided by the
+    batch's trained steps (a mean per batch, so every Adam step weighs alike and a state of
+    a long episode, batched with other long ones, weighs less than one of a short episode).
+    ``"state"``: divided by the epoch's mean trained steps per batch (one constant an epoch,
+    so every trained state weighs alike and a batch of long episodes moves the weights
+    more), as language models normalise by tokens. In notebook 08's epochs Game 2's
+    episodes are 33% of the episodes and 59% of the states."""
     ema_decay: float = 0.0
     """Each ``train_bc`` call ends with the policy's weights set to their exponential moving
     average over the call's Adam steps, ``avg <- decay * avg + (1 - decay) * w`` after each
@@ -110,6 +120,8 @@ class MissionBCConfig:
             raise ValueError(f"lr must be > 0, got {self.lr!r}")
         if self.lr_schedule not in LR_SCHEDULES:
             raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}: choose one of {list(LR_SCHEDULES)}")
+        if self.loss_per not in LOSS_PER:
+            raise ValueError(f"unknown loss_per {self.loss_per!r}: choose one of {list(LOSS_PER)}")
         if self.restarts > 1 and not self.restart_epochs <= self.epochs:
             raise ValueError(f"restart_epochs must be at most epochs ({self.epochs}), got {self.restart_epochs!r}")
         if self.restarts > 1 and self.ema_decay > 0:
@@ -159,6 +171,12 @@ class Episodes:
     @property
     def lengths(self) -> np.ndarray:
         return np.diff(self.starts)
+
+    def trained_steps(self, episodes: np.ndarray) -> int:
+        """The trained states (``trained``; all, without it) of ``episodes`` ``(k,)``."""
+        flags = None if self.trained is None else self.trained.numpy().astype(np.int64)
+        per = self.lengths if flags is None else np.add.reduceat(flags, self.starts[:-1])  # no episode is empty
+        return int(per[episodes].sum())
 
     @classmethod
     def from_dataset(
@@ -273,14 +291,20 @@ def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[n
     return [batches[i] for i in rng.permutation(len(batches))]
 
 
-def episode_loss(policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=None) -> tuple[float, int]:
+def episode_loss(
+    policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=None, *, per: float | None = None
+) -> tuple[float, int]:
     """Mean negative log-likelihood of ``batch``'s trained steps, in chunks of ``tbptt``
-    time steps (an Adam step per chunk when ``opt`` is given). Returns (summed NLL,
-    trained steps)."""
+    time steps (an Adam step per chunk when ``opt`` is given); with ``per``, the summed
+    negative log-likelihood divided by ``per`` instead of by the trained steps
+    (``MissionBCConfig.loss_per="state"``). Returns (summed NLL, trained steps)."""
     b, t = batch.mask.shape
     hidden = policy.initial_state(b)
     mission = policy.read(batch.missions)
     total, count = 0.0, int(batch.mask.sum())
+    if per is not None and not (math.isfinite(per) and per > 0):
+        raise ValueError(f"per must be a finite number > 0 or None, got {per!r}")
+    scale = max(count, 1) if per is None else per  # no trained step: a zero loss
     for a in range(0, t, tbptt):
         z = min(a + tbptt, t)
         if batch.steps is None:
@@ -288,7 +312,7 @@ def episode_loss(policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=Non
         else:
             out, hidden = policy.unroll(batch.cells, mission, hidden, steps=batch.steps[:, a:z])
         nll = -policy.distribution(out).log_prob(batch.actions[:, a:z])  # (B, chunk)
-        loss = (nll * batch.mask[:, a:z]).sum() / max(count, 1)  # no trained step: a zero loss
+        loss = (nll * batch.mask[:, a:z]).sum() / scale
         if opt is not None:
             opt.zero_grad(set_to_none=True)
             loss.backward()
@@ -296,7 +320,7 @@ def episode_loss(policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=Non
             hidden = hidden.detach()
             if mission is not None and a + tbptt < t:
                 mission = policy.read(batch.missions)  # its graph was freed by the step
-        total += float(loss.detach()) * count
+        total += float(loss.detach()) * (count if per is None else per)
     return total, count
 
 
@@ -333,9 +357,11 @@ def train_bc(
                 group["lr"] = lr
             total, count = 0.0, 0
             shown = data.draw(rng)
-            for index in _batches(data.lengths[shown], config.batch_episodes, rng):
+            batches = _batches(data.lengths[shown], config.batch_episodes, rng)
+            per = data.trained_steps(shown) / len(batches) if config.loss_per == "state" else None
+            for index in batches:
                 batch = data.batch(shown[index], repeat=config.repeat_states, rng=rng)
-                s, c = episode_loss(policy, batch, config.tbptt, opt)
+                s, c = episode_loss(policy, batch, config.tbptt, opt, per=per)
                 total, count = total + s, count + c
             history.append({"epoch": len(history), "phase": phase, "episodes": len(shown), "samples": count,
                             "lr": lr, "train_loss": total / count})  # fmt: skip
