@@ -21,7 +21,8 @@ can run their >= 5 seeds per variant on both cores and survive interruption:
   after an edit of ``visgail`` recomputes every job (and a notebook that derives a
   checkpoint folder from ``job_key`` starts a fresh one) instead of reading results the
   old code made. Results made by older code stay on disk, unread: delete ``runs/`` to
-  reclaim the space.
+  reclaim the space. It covers the CPU kernels asked of torch too
+  (``visgail.kernels.requested_kernels``): AVX2 and AVX-512 kernels give other numbers.
 
 ``fn`` must be importable by its module path (a library function, not a notebook
 lambda), take JSON-serialisable keyword arguments and return a JSON-serialisable dict.
@@ -44,6 +45,7 @@ from typing import Any
 from tqdm.auto import tqdm
 
 from visgail.atomic import atomic_write
+from visgail.kernels import requested_kernels
 from visgail.studies.ray_executor import ray_map, resolve_address
 from visgail.studies.threads import use_one_torch_thread
 
@@ -73,10 +75,12 @@ def code_version(root: str | Path | None = None) -> str:
 
 def job_key(fn: Callable, job: dict[str, Any], context: dict[str, Any] | None = None) -> str:
     """``<fn name>-<12 hex digits>``: the cache file stem of ``fn(**job)`` under this
-    ``code_version()`` (and of ``context``, when given: see ``run_sweep``). ``run_sweep``
+    ``code_version()`` and the kernels asked of torch (``requested_kernels``), and of
+    ``context``, when given (see ``run_sweep``). ``run_sweep``
     keys ``portable_job(job, cache_dir)``, which is ``job`` itself unless an argument is
     an absolute path."""
     key = {"fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "code": code_version()}
+    key |= {"kernels": requested_kernels()}  # AVX2 and AVX-512 kernels round differently (visgail.kernels)
     key |= {} if context is None else {"context": context}
     text = json.dumps(key, sort_keys=True)
     return f"{fn.__name__}-{hashlib.sha256(text.encode()).hexdigest()[:12]}"
@@ -112,7 +116,7 @@ def _read(path: Path, fn: Callable, job: dict[str, Any], context: dict[str, Any]
 
 def _serialise(fn: Callable, job: dict[str, Any], result: dict, context: dict[str, Any] | None = None) -> str:
     payload = {"format": FORMAT, "fn": f"{fn.__module__}.{fn.__qualname__}", "job": job, "result": result,
-               "code": code_version()}  # fmt: skip
+               "code": code_version(), "kernels": requested_kernels()}  # fmt: skip
     if context is not None:
         payload["context"] = context
     return json.dumps(payload, sort_keys=True, allow_nan=False)
