@@ -238,6 +238,24 @@ def test_bc_with_loss_per_state_learns_and_differs_from_per_batch():
     assert not torch.equal(runs["batch"], runs["state"])
 
 
+def test_weight_decay_makes_the_optimiser_adamw_and_shrinks_the_weights():
+    norms = {}
+    for wd in (0.0, 0.5):
+        policy, data = _two_games(6)
+        config = MissionBCConfig(lr=2e-3, batch_episodes=1, weight_decay=wd)
+        opt, history = config.optimizer(policy), []
+        assert (
+            type(opt) is (torch.optim.AdamW if wd else torch.optim.Adam) and opt.param_groups[0]["weight_decay"] == wd
+        )
+        train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+        assert history[-1]["train_loss"] < history[0]["train_loss"]  # it learns either way
+        norms[wd] = float(_weights(policy).norm())
+    assert norms[0.5] < norms[0.0]  # the same start and batches, pulled towards 0
+    for bad in (-0.1, float("nan")):
+        with pytest.raises(ValueError, match="weight_decay must be a finite number >= 0"):
+            MissionBCConfig(weight_decay=bad)
+
+
 def test_env_policy_resets_each_worlds_state_at_its_episode_start():
     import gymnasium as gym
 

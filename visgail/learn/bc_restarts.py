@@ -43,8 +43,9 @@ def fit_bc(
     """``config.epochs`` epochs of ``train_bc`` from the best of ``config.restarts``
     initialisations. Initialisation ``c`` seeds torch with ``seed`` (c = 0) or
     ``SeedSequence([seed, c])``'s first word before ``make_policy()``, draws its batches
-    from ``np.random.default_rng([seed, 8])`` (c = 0) or ``[seed, 8, c]``, and steps an Adam
-    at ``config.lr``; with one, this is a single run from ``torch.manual_seed(seed)``. Each
+    from ``np.random.default_rng([seed, 8])`` (c = 0) or ``[seed, 8, c]``, and steps the
+    optimiser ``config.optimizer`` builds; with one, this is a single run from
+    ``torch.manual_seed(seed)``. Each
     trains the schedule's first ``config.restart_epochs`` epochs; the lowest last-epoch
     ``train_loss`` (the first of equals) trains on. ``history`` gets the chosen run's epochs."""
     tried = config.restart_epochs if config.restarts > 1 else config.epochs
@@ -52,7 +53,7 @@ def fit_bc(
     for c in range(config.restarts):
         torch.manual_seed(seed if c == 0 else int(np.random.SeedSequence([seed, c]).generate_state(1)[0]))
         policy = make_policy()
-        opt = torch.optim.Adam(policy.parameters(), lr=config.lr)
+        opt = config.optimizer(policy)
         rng = np.random.default_rng([seed, 8] if c == 0 else [seed, 8, c])
         own: list[dict] = []
         train_bc(policy, data, config, epochs=tried, opt=opt, rng=rng, history=own, phase=phase,

@@ -60,23 +60,19 @@ class MissionBCConfig:
     ``E`` epochs runs at ``lr * (1 + cos(pi * e / E)) / 2`` (cosine annealing without
     restarts, Loshchilov & Hutter 2017, stepped per epoch), from ``lr`` down towards 0."""
     loss_per: str = "batch"
-    """How a batch's summed negative log-likelihood is scaled. ``"batch"``: divided by the
-    batch's trained steps (a mean per batch, so every Adam step weighs alike and a state of
-    a long episode, batched with other long ones, weighs less than one of a short episode).
-    ``"state"``: divided by the epoch's mean trained steps per batch (one constant an epoch,
-    so every trained state weighs alike and a batch of long episodes moves the weights
-    more), as language models normalise by tokens. In notebook 08's epochs Game 2's
-    episodes are 33% of the episodes and 59% of the states."""
+    """A batch's summed NLL divided by its trained steps (``"batch"``: every Adam step weighs
+    alike, a state of a long episode, batched with long ones, less than one of a short) or by
+    the epoch's mean trained steps a batch (``"state"``: every trained state alike, as language
+    models normalise by tokens). Notebook 08: Game 2 is 33% of the episodes, 59% of the states."""
+    weight_decay: float = 0.0
+    """Decoupled weight decay (AdamW, Loshchilov & Hutter 2019); 0: plain Adam (``optimizer``)."""
     ema_decay: float = 0.0
     """Each ``train_bc`` call ends with the policy's weights set to their exponential moving
     average over the call's Adam steps, ``avg <- decay * avg + (1 - decay) * w`` after each
     (Polyak averaging; ``torch.optim.swa_utils.AveragedModel``); 0: the last step's
     weights. Notebook 08 uses 0.999 (an average over about 1,000 of a run's ~40,000
-    steps): in a paired probe (seeds 0 and 1, the same training evaluated both ways,
-    2026-12-21) seed 0's end point went from 4.46x, 3.54x and 4.05x the expert's steps on
-    Games 2, 4 and 6 to 3.25x, 2.31x and 1.00x (Game 3: 1.62x to 2.05x), seed 1's from
-    2.53x and 1.26x on Games 2 and 4 to 2.39x and 1.13x; at 0.9998, seed 0 was worse on
-    Games 2, 3 and 4 (3.74x, 2.74x, 3.36x)."""
+    steps; its paired probe, seeds 0 and 1, is in ``notebooks/08_probes.md``, "the weights
+    averaged": seed 0's Games 2, 4 and 6 from 4.46x, 3.54x, 4.05x to 3.25x, 2.31x, 1.00x)."""
     dagger_rounds: int = 1
     """DAgger rounds after BC (the DAgger row only)."""
     dagger_envs: int = 32
@@ -91,11 +87,8 @@ class MissionBCConfig:
     as if the agent had paused, so that the memory cannot keep track of an episode by the
     number of steps taken (the expert's demonstrations all go straight to each goal) and
     has to keep it by what it has seen. Off by default (notebook 07's recurrent BC agent
-    trains without it); notebook 08 uses 0.25 (``visgail.studies.all_games.BUDGETS["full"]``).
-    What it measured there, run by run (its first run: Game 2 2.85x the expert's steps from
-    3.71x, Game 4 1.70x from 2.26x; a rerun that only summed the gradients in another order:
-    3.21x and 1.85x), is in the README's notebook 08 section."""
-
+    trains without it); notebook 08 uses 0.25 (``visgail.studies.all_games.BUDGETS["full"]``;
+    what it measured: ``notebooks/08_probes.md``, "the demonstrations at varied paces")."""
     restarts: int = 1
     """Initialisations tried by ``visgail.learn.bc_restarts.fit_bc``: each trains the schedule's first
     ``restart_epochs`` epochs, and the one with the lowest training loss in its last epoch
@@ -122,10 +115,17 @@ class MissionBCConfig:
             raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}: choose one of {list(LR_SCHEDULES)}")
         if self.loss_per not in LOSS_PER:
             raise ValueError(f"unknown loss_per {self.loss_per!r}: choose one of {list(LOSS_PER)}")
+        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
+            raise ValueError(f"weight_decay must be a finite number >= 0, got {self.weight_decay!r}")
         if self.restarts > 1 and not self.restart_epochs <= self.epochs:
             raise ValueError(f"restart_epochs must be at most epochs ({self.epochs}), got {self.restart_epochs!r}")
         if self.restarts > 1 and self.ema_decay > 0:
             raise ValueError("restarts > 1 with ema_decay > 0 is not supported: choose one of them")
+
+    def optimizer(self, module: torch.nn.Module) -> torch.optim.Optimizer:
+        """Adam over ``module``'s parameters at ``lr``, or AdamW with ``weight_decay`` > 0."""
+        kw = {} if self.weight_decay == 0 else {"weight_decay": self.weight_decay}
+        return (torch.optim.AdamW if kw else torch.optim.Adam)(module.parameters(), lr=self.lr, **kw)
 
     def epoch_lr(self, epoch: int, epochs: int) -> float:
         """The learning rate of epoch ``epoch`` (from 0) of a ``train_bc`` call of ``epochs``."""

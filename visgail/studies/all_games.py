@@ -274,7 +274,7 @@ def run_all_games(
     )  # fmt: skip
     experts: dict = {}
     kw = dict(seed=seed, action_type=action_type, max_steps=b.eval_max_steps, expert_cache=experts)
-    opt = torch.optim.Adam(policy.parameters(), lr=b.bc.lr)
+    opt = b.bc.optimizer(policy)
     history: list[dict] = []
     dagger = variant == "film"
     total = b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
