@@ -5,19 +5,20 @@ ATen, torch's operator library, picks its vectorised CPU kernels by what the pro
 offers: AVX2 or AVX-512 on x86-64. The two round some operations differently: softmax,
 log-softmax and softmax's backward, and the GRU cell (measured 2026-12-24 on an AMD EPYC
 with AVX-512: matrix products, sums, means, standard deviations, exp and leaky ReLU
-agreed bit for bit, those four did not). A training run amplifies a last-bit difference: notebook
-08's agent (seeds 0 and 1) trained on that host with its AVX-512 kernels differed from the
-committed results, computed on AVX2 hosts, in 26 and 29 of its 56 numbers (Game 3's seed 1
-1.34x the expert's steps against 1.02x), and with the kernels pinned to AVX2 equalled all 56,
-in the same CPU time (649 and 673 CPU-s against 649 and 666).
+agreed bit for bit, those four did not).
 
-On that host the convolutions of the paper's image encoder (oneDNN's kernels) differed
-too. So importing ``visgail`` asks,
-on x86-64, for the kernels an AVX2 host runs (``PINS``), unless the environment already
-names a choice: ``ATEN_CPU_CAPABILITY=avx512 ONEDNN_MAX_CPU_ISA=ALL`` gives an AVX-512
-processor its own kernels, and results that differ from other hosts' (ATen's ``default``
-means its unvectorised kernels, not the processor's best). On other processors nothing is
-set.
+A training run amplifies a last-bit difference: notebook 08's agent (seeds 0 and 1) trained on
+that host with its AVX-512 kernels differed from the committed results, computed on AVX2
+hosts, in 29 and 26 of its 56 numbers (Game 3's seed 1 1.34x the expert's steps against
+1.02x), and with the kernels pinned to AVX2 equalled all 56, in the same CPU time (649 and
+673 CPU-s against 649 and 666). The convolutions of the paper's image encoder (oneDNN's
+kernels) differed there too.
+
+So importing ``visgail`` asks, on x86-64, for the kernels an AVX2 host runs (``PINS``),
+unless the environment already names a choice: ``ATEN_CPU_CAPABILITY=avx512
+ONEDNN_MAX_CPU_ISA=ALL`` gives an AVX-512 processor its own kernels, and results that differ
+from other hosts' (ATen's ``default`` means its unvectorised kernels, not the processor's
+best). On other processors nothing is set.
 """
 
 from __future__ import annotations

@@ -320,7 +320,7 @@ def episode_loss(
             hidden = hidden.detach()
             if mission is not None and a + tbptt < t:
                 mission = policy.read(batch.missions)  # its graph was freed by the step
-        total += float(loss.detach()) * (count if per is None else per)
+        total += float(loss.detach()) * scale
     return total, count
 
 
