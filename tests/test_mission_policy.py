@@ -256,6 +256,34 @@ def test_weight_decay_makes_the_optimiser_adamw_and_shrinks_the_weights():
             MissionBCConfig(weight_decay=bad)
 
 
+def _record_grad_norms(policy: MissionPolicy, opt: torch.optim.Optimizer) -> list[float]:
+    """The L2 norm over ``policy``'s gradients as each of ``opt``'s steps starts."""
+    norms: list[float] = []
+
+    def record(*_):
+        norms.append(float(torch.cat([p.grad.flatten() for p in policy.parameters() if p.grad is not None]).norm()))
+
+    opt.register_step_pre_hook(record)
+    return norms
+
+
+def test_max_grad_norm_clips_each_steps_gradient_and_learns():
+    seen = {}
+    for clip in (0.0, 0.05):
+        policy, data = _two_games(7)
+        config = MissionBCConfig(lr=2e-3, batch_episodes=1, max_grad_norm=clip)
+        opt, history = config.optimizer(policy), []
+        norms = _record_grad_norms(policy, opt)
+        train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+        assert history[-1]["train_loss"] < history[0]["train_loss"]  # it learns either way
+        seen[clip] = norms
+    assert max(seen[0.0]) > 0.05  # unclipped, the gradients are larger than the bound
+    assert max(seen[0.05]) <= 0.05 * (1 + 1e-5)
+    for bad in (-1.0, float("inf")):
+        with pytest.raises(ValueError, match="max_grad_norm must be a finite number >= 0"):
+            MissionBCConfig(max_grad_norm=bad)
+
+
 def test_env_policy_resets_each_worlds_state_at_its_episode_start():
     import gymnasium as gym
 
@@ -344,18 +372,18 @@ def test_a_non_positive_nearest_gain_is_a_clear_error():
 
 
 @pytest.mark.parametrize("bad", [dict(memory=0), dict(conditioning="concat", frame_context=False)])
-@pytest.mark.parametrize("film_memory", ["state", "words"])
+@pytest.mark.parametrize("film_memory", ["state", "words", "positions"])
 def test_film_memory_needs_film_and_a_memory(bad, film_memory):
     with pytest.raises(ValueError, match="film_memory.*film.*memory"):
         MissionPolicyConfig(film_memory=film_memory, **bad)
-    with pytest.raises(ValueError, match=r"unknown film_memory 'yes'.*\['none', 'state', 'words'\]"):
+    with pytest.raises(ValueError, match=r"unknown film_memory 'yes'.*\['none', 'state', 'words', 'positions'\]"):
         MissionPolicyConfig(film_memory="yes")
 
 
 def test_with_film_memory_the_past_changes_what_the_score_maps_light():
     torch.manual_seed(0)
     images, missions = _frames(2)
-    for film_memory in ("none", "state", "words"):
+    for film_memory in ("none", "state", "words", "positions"):
         policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
         cells = policy.prepare(images[[0, 0]])
         hidden = torch.stack([torch.zeros(8), torch.randn(8) * 3])  # two pasts, the same frame
@@ -379,6 +407,24 @@ def test_the_word_pointer_reads_the_word_the_state_points_at():
     assert torch.allclose(even[1], mission.words[1, :4].mean(0), atol=1e-6)  # padding ignored
 
 
+def test_the_position_pointer_points_by_position_whatever_the_words():
+    torch.manual_seed(0)
+    orders = ["Go to Goal2, then Goal0, then Goal1", "Go to Goal1, then Goal2, then Goal0"]
+    hidden = torch.randn(1, 8).expand(2, 8)  # one past, two orders
+    weights = {}
+    for film_memory in ("words", "positions"):
+        policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
+        mission = policy.read(orders)
+        with torch.no_grad():
+            query = policy.word_query(hidden).unsqueeze(-1) / mission.keys.shape[-1] ** 0.5
+            weights[film_memory] = (mission.keys @ query).squeeze(-1).softmax(-1)
+            pointed = policy.pointed_word(mission, hidden)
+        expected = (weights[film_memory].unsqueeze(-1) * mission.words).sum(1)
+        assert torch.allclose(pointed, expected, atol=1e-6)
+    assert torch.allclose(weights["positions"][0], weights["positions"][1], atol=1e-6)  # the same positions
+    assert not torch.allclose(weights["words"][0], weights["words"][1], atol=1e-3)  # the words move it
+
+
 def test_frame_context_needs_film():
     with pytest.raises(ValueError, match="frame_context.*film"):
         MissionPolicyConfig(frame_context=True, conditioning="concat")
@@ -398,7 +444,7 @@ def test_with_frame_context_one_cell_changes_every_cells_scores(context):
     assert torch.equal(others[0], others[1]) == (not context)
 
 
-@pytest.mark.parametrize("film_memory", ["none", "state", "words"])
+@pytest.mark.parametrize("film_memory", ["none", "state", "words", "positions"])
 def test_acting_step_by_step_equals_unrolling_the_episode(film_memory):
     torch.manual_seed(0)
     policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)

@@ -66,6 +66,10 @@ class MissionBCConfig:
     models normalise by tokens). Notebook 08: Game 2 is 33% of the episodes, 59% of the states."""
     weight_decay: float = 0.0
     """Decoupled weight decay (AdamW, Loshchilov & Hutter 2019); 0: plain Adam (``optimizer``)."""
+    max_grad_norm: float = 0.0
+    """Each Adam step's gradient rescaled to at most this L2 norm over all parameters
+    (``torch.nn.utils.clip_grad_norm_``; 0.5 is CleanRL's and BabyAI's default for
+    recurrent agents); 0: not clipped."""
     ema_decay: float = 0.0
     """Each ``train_bc`` call ends with the policy's weights set to their exponential moving
     average over the call's Adam steps, ``avg <- decay * avg + (1 - decay) * w`` after each
@@ -115,8 +119,9 @@ class MissionBCConfig:
             raise ValueError(f"unknown lr_schedule {self.lr_schedule!r}: choose one of {list(LR_SCHEDULES)}")
         if self.loss_per not in LOSS_PER:
             raise ValueError(f"unknown loss_per {self.loss_per!r}: choose one of {list(LOSS_PER)}")
-        if not (math.isfinite(self.weight_decay) and self.weight_decay >= 0):
-            raise ValueError(f"weight_decay must be a finite number >= 0, got {self.weight_decay!r}")
+        for name in ("weight_decay", "max_grad_norm"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if self.restarts > 1 and not self.restart_epochs <= self.epochs:
             raise ValueError(f"restart_epochs must be at most epochs ({self.epochs}), got {self.restart_epochs!r}")
         if self.restarts > 1 and self.ema_decay > 0:
@@ -292,12 +297,19 @@ def _batches(lengths: np.ndarray, size: int, rng: np.random.Generator) -> list[n
 
 
 def episode_loss(
-    policy: MissionPolicy, batch: EpisodeBatch, tbptt: int, opt=None, *, per: float | None = None
+    policy: MissionPolicy,
+    batch: EpisodeBatch,
+    tbptt: int,
+    opt=None,
+    *,
+    per: float | None = None,
+    max_grad_norm: float = 0.0,
 ) -> tuple[float, int]:
     """Mean negative log-likelihood of ``batch``'s trained steps, in chunks of ``tbptt``
-    time steps (an Adam step per chunk when ``opt`` is given); with ``per``, the summed
-    negative log-likelihood divided by ``per`` instead of by the trained steps
-    (``MissionBCConfig.loss_per="state"``). Returns (summed NLL, trained steps)."""
+    time steps (an Adam step per chunk when ``opt`` is given, its gradient clipped to
+    ``max_grad_norm`` if > 0); with ``per``, the summed negative log-likelihood divided by
+    ``per`` instead of by the trained steps (``MissionBCConfig.loss_per="state"``).
+    Returns (summed NLL, trained steps)."""
     b, t = batch.mask.shape
     hidden = policy.initial_state(b)
     mission = policy.read(batch.missions)
@@ -316,6 +328,8 @@ def episode_loss(
         if opt is not None:
             opt.zero_grad(set_to_none=True)
             loss.backward()
+            if max_grad_norm > 0:
+                torch.nn.utils.clip_grad_norm_(policy.parameters(), max_grad_norm)
             opt.step()
             hidden = hidden.detach()
             if mission is not None and a + tbptt < t:
@@ -361,7 +375,7 @@ def train_bc(
             per = data.trained_steps(shown) / len(batches) if config.loss_per == "state" else None
             for index in batches:
                 batch = data.batch(shown[index], repeat=config.repeat_states, rng=rng)
-                s, c = episode_loss(policy, batch, config.tbptt, opt, per=per)
+                s, c = episode_loss(policy, batch, config.tbptt, opt, per=per, max_grad_norm=config.max_grad_norm)
                 total, count = total + s, count + c
             history.append({"epoch": len(history), "phase": phase, "episodes": len(shown), "samples": count,
                             "lr": lr, "train_loss": total / count})  # fmt: skip

@@ -46,17 +46,18 @@ from visgail.learn.mission import MissionEncoder
 from visgail.learn.nets import action_distribution, trunk
 
 CONDITIONINGS: tuple[str, ...] = ("film", "concat", "none")
-FILM_MEMORIES: tuple[str, ...] = ("none", "state", "words")
+FILM_MEMORIES: tuple[str, ...] = ("none", "state", "words", "positions")
 """``MissionPolicyConfig.film_memory``'s choices."""
 MAX_MISSION_TOKENS = 32
-"""Positions of the ``film_memory="words"`` pointer (the 11 games' missions have at most 20 tokens)."""
+"""Positions of the ``film_memory`` ``"words"`` and ``"positions"`` pointer (the 11 games'
+missions have at most 20 tokens)."""
 
 
 class Mission(NamedTuple):
-    """A batch of read missions with ``film_memory="words"``: ``summary`` ``(B,
-    mission_hidden)`` (the mission GRU's last state), ``keys`` ``(B, L, embed)`` (each
-    token's word and position), ``words`` ``(B, L, embed)`` (each token's word embedding),
-    ``mask`` ``(B, L)`` bool (True on real tokens)."""
+    """A batch of read missions with ``film_memory`` ``"words"`` or ``"positions"``:
+    ``summary`` ``(B, mission_hidden)`` (the mission GRU's last state), ``keys`` ``(B, L,
+    embed)`` (each token's word and position, or position alone), ``words`` ``(B, L,
+    embed)`` (each token's word embedding), ``mask`` ``(B, L)`` bool (True on real tokens)."""
 
     summary: torch.Tensor
     keys: torch.Tensor
@@ -132,10 +133,13 @@ class MissionPolicyConfig:
       attention over its tokens, queries FC(``embed``) of the state, keys FC(``embed``) of
       each token's word plus position embeddings), and the pointed-at word's embedding joins FiLM's context: the
       memory picks *which* word matters now ("Goal 2", then "Goal 0", ...), the word
-      itself says what to light, so that an order never trained on is made of known steps.
+      itself says what to light, so that an order never trained on is made of known steps;
+    - ``"positions"``: the same pointer with keys FC(``embed``) of the position embeddings
+      alone: the state can point at a place in the mission ("the second goal named"), not at
+      a word, so which word it reads cannot depend on the order it was trained on.
 
-    With ``"state"`` or ``"words"`` the steps of an episode run one after another through
-    steps 2-4 (step 1 still runs once per state), at 2.5-3.1x the CPU time of a run. Needs
+    With ``"state"``, ``"words"`` or ``"positions"`` the steps of an episode run one after
+    another through steps 2-4 (step 1 still runs once per state), at 2.5-3.1x the CPU time of a run. Needs
     ``conditioning="film"`` and ``memory > 0``. Off in notebook 08: in probes on Games 2 and
     4 trained alone (2026-12-22, seeds 0 and 1, the README's notebook 08 section) ``"state"``
     took Game 2 from 1.75x and 1.55x the expert's steps to 1.07x and 1.02x but its held-out
@@ -177,10 +181,10 @@ class MissionPolicy(nn.Module):
         self.cell_mid = nn.Linear(c.cell_hidden, c.cell_hidden)
         self.scores = nn.Linear(c.cell_hidden, c.keypoints)
         self.mission = MissionEncoder(embed=c.embed, hidden=c.mission_hidden) if c.conditioning != "none" else None
-        from_memory = {"none": 0, "state": c.memory, "words": c.embed}[c.film_memory]
+        from_memory = {"none": 0, "state": c.memory, "words": c.embed, "positions": c.embed}[c.film_memory]
         film_in = c.mission_hidden + (c.cell_hidden if c.frame_context else 0) + from_memory
         self.film = nn.Linear(film_in, 2 * c.cell_hidden) if c.conditioning == "film" else None
-        if c.film_memory == "words":
+        if c.film_memory in ("words", "positions"):
             self.positions = nn.Embedding(MAX_MISSION_TOKENS, c.embed)
             self.word_key = nn.Linear(c.embed, c.embed)
             self.word_query = nn.Linear(c.memory, c.embed)
@@ -206,22 +210,24 @@ class MissionPolicy(nn.Module):
 
     def read(self, missions: Sequence[str]) -> torch.Tensor | Mission | None:
         """``(B, mission_hidden)`` mission features (a ``Mission`` with
-        ``film_memory="words"``), or None when the policy reads none."""
+        ``film_memory`` ``"words"`` or ``"positions"``), or None when the policy reads none."""
         if self.mission is None:
             return None
-        if self.config.film_memory != "words":
+        if self.config.film_memory not in ("words", "positions"):
             return self.mission(list(missions))
         summary, words, lengths = self.mission.read(list(missions))  # words (B, L, embed)
         if words.shape[1] > MAX_MISSION_TOKENS:
             raise ValueError(
-                f"a mission has {words.shape[1]} tokens; film_memory='words' reads at most {MAX_MISSION_TOKENS}"
+                f"a mission has {words.shape[1]} tokens; film_memory={self.config.film_memory!r} reads at most "
+                f"{MAX_MISSION_TOKENS}"
             )
-        keys = self.word_key(words + self.positions.weight[: words.shape[1]])
+        where = self.positions.weight[: words.shape[1]]
+        keys = self.word_key(words + where if self.config.film_memory == "words" else where.expand_as(words))
         return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None])
 
     def pointed_word(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
-        """``film_memory="words"``: the ``(B, embed)`` embedding of the mission word the
-        ``(B, memory)`` state points at (attention weights over the tokens, padding masked)."""
+        """``film_memory`` ``"words"`` or ``"positions"``: the ``(B, embed)`` embedding of the
+        mission word the ``(B, memory)`` state points at (attention weights over the tokens, padding masked)."""
         query = self.word_query(hidden).unsqueeze(-1) / mission.keys.shape[-1] ** 0.5  # scaled dot product
         scores = (mission.keys @ query).squeeze(-1)  # (B, L)
         weights = scores.masked_fill(~mission.mask, float("-inf")).softmax(-1)
@@ -291,8 +297,8 @@ class MissionPolicy(nn.Module):
     def _unroll_film_memory(
         self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor, steps: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor]:
-        """``unroll`` with ``film_memory`` ``"state"`` or ``"words"``: step 1 once per state,
-        steps 2-5 step by step."""
+        """``unroll`` with ``film_memory`` ``"state"``, ``"words"`` or ``"positions"``:
+        step 1 once per state, steps 2-5 step by step."""
         h = per_step(lambda x, _: self.cell_features(x), cells, None, steps)  # (B, T, C, cell_hidden)
         outs = []
         for frame in h.unbind(1):  # unbind's backward stacks once; h[:, t]'s zero-fills h per step
