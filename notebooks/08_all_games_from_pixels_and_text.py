@@ -142,7 +142,7 @@ from matplotlib.ticker import ScalarFormatter
 from visgail import paths
 from visgail.budgets import budget_parameters, study_budget
 from visgail.env.registry import GAMES
-from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.learn.mission_env import MissionEnvPolicy
 from visgail.plots.beyond import plot_per_game
 from visgail.plots.frames import plot_game_gallery, save_figure, to_pixels
 from visgail.plots.widgets import record_rollout, rollout_viewer

@@ -12,14 +12,8 @@ from visgail.env.games import CORNERS, GAME_CLASSES, get_game
 from visgail.learn.augment import mirror_augment, mirror_mission, transpose_mission
 from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.mission import MissionEncoder, game_missions, mission_vocab, tokenize
-from visgail.learn.mission_bc import (
-    Episodes,
-    MissionBCConfig,
-    MissionEnvPolicy,
-    dagger_episodes,
-    episode_loss,
-    train_bc,
-)
+from visgail.learn.mission_bc import Episodes, MissionBCConfig, episode_loss, train_bc
+from visgail.learn.mission_env import MissionEnvPolicy, dagger_episodes
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 
 

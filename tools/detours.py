@@ -40,7 +40,7 @@ from visgail.env.expert import find_world
 from visgail.env.games import GAME_CLASSES, Layout, get_game
 from visgail.env.world import cell_of
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
-from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.learn.mission_env import MissionEnvPolicy
 from visgail.studies.all_games import EVAL_SEED, load_mission_policy
 from visgail.studies.all_games_data import DEMO_SEED_STRIDE, layout_seeds
 

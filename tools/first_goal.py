@@ -25,7 +25,7 @@ import numpy as np
 from visgail.env.constants import ACTION_TYPES
 from visgail.env.games import Layout
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
-from visgail.learn.mission_bc import MissionEnvPolicy
+from visgail.learn.mission_env import MissionEnvPolicy
 from visgail.studies.all_games import EVAL_SEED, load_mission_policy
 from visgail.studies.all_games_data import layout_seeds
 

@@ -23,7 +23,8 @@ from visgail.env.games import GAME_CLASSES
 from visgail.learn.augment import symmetry_count
 from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
-from visgail.learn.mission_bc import Episodes, MissionBCConfig, MissionEnvPolicy, dagger_episodes, train_bc
+from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
+from visgail.learn.mission_env import MissionEnvPolicy, dagger_episodes
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
 from visgail.learn.translate import TRANSLATABLE_GAMES
 from visgail.studies.all_games_data import HELDOUT, demonstrations, is_heldout, layout_seeds

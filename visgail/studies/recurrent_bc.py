@@ -31,7 +31,8 @@ from visgail.env.datasets import expert_dataset
 from visgail.learn.augment import mirror_augment, move_distractor
 from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.evaluate import expert_policy
-from visgail.learn.mission_bc import Episodes, MissionEnvPolicy
+from visgail.learn.mission_bc import Episodes
+from visgail.learn.mission_env import MissionEnvPolicy
 from visgail.learn.mission_policy import MissionPolicy
 from visgail.studies.adversarial import BUDGETS, AdversarialBudget, evaluate_layouts
 from visgail.studies.all_games import VARIANTS
