@@ -85,6 +85,7 @@ def test_run_all_games_refuses_a_foreign_policy_config():
         (["--set", "policy.nope=1"], "unknown MissionPolicyConfig field 'nope'"),
         (["--set", "bc.nope=1"], "unknown MissionBCConfig field 'nope'"),
         (["--workers", "0"], "--workers must be >= 1"),
+        (["--games", "2", "12"], "unknown --games [2, 12]: choose among [1, 2"),
     ],
 )
 def test_the_command_rejects_bad_input_before_any_run(tmp_path, args, match):
@@ -121,3 +122,18 @@ def test_save_weights_keeps_each_runs_policy_where_it_says(tmp_path, capsys, one
     assert load_mission_policy(path).discrete and (path.parent / "dagger.pt").is_file()
     other = tool.weights_dir(tmp_path, "film", "discrete", "quick", ["bc.tbptt=2"], 0)
     assert other != tool.weights_dir(tmp_path, "film", "discrete", "quick", [], 0)  # settings apart
+
+
+def test_games_trains_and_evaluates_those_games_alone(tmp_path, capsys, one_thread):
+    argv = ["--budget", "quick", "--games", "2", "4", "--workers", "1", "--out", str(tmp_path / "cache"),
+            "--data-dir", str(tmp_path / "data")]  # fmt: skip
+    assert tool.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "games 2 4" in out
+    bc_line = next(line for line in out.splitlines() if line.strip().startswith("bc:"))
+    assert [cell.split()[0] for cell in bc_line.split(":", 1)[1].split(",")] == ["2", "4"]
+    heldout = next(line for line in out.splitlines() if line.strip().startswith("heldout:"))
+    assert [cell.split()[0] for cell in heldout.split(":", 1)[1].split(",")] == ["2"]  # Game 2's held-out order
+    assert tool.weights_dir(tmp_path, "film", "discrete", "quick", [], 0, [2, 4]) != tool.weights_dir(
+        tmp_path, "film", "discrete", "quick", [], 0
+    )

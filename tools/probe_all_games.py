@@ -1,8 +1,8 @@
 """Notebook 08's agent with some budget or network fields changed: a probe, resumable, per seed.
 
     python tools/probe_all_games.py --set bc.tbptt=64 --seeds 0 1
-        [--variant film] [--action-type discrete] [--budget full] [--workers 2] [--out DIR] [--data-dir DIR]
-        [--save-weights]
+        [--variant film] [--action-type discrete] [--budget full] [--games 2 4] [--workers 2] [--out DIR]
+        [--data-dir DIR] [--save-weights]
 
 Runs ``visgail.studies.all_games.run_all_games(variant, seed, action_type=..., budget=B)``
 for each seed, where ``B`` is ``BUDGETS[--budget]`` with each ``--set`` applied:
@@ -13,7 +13,9 @@ where it parses (``64``, ``0.5``, ``false``, ``["continuous"]``, a list becoming
 tuple), else as a string. Without ``--set`` it is notebook 08's own run of that variant
 and seed (the baseline a probe is read against: notebook 08 runs seed ``s`` with
 ``run_all_games(variant, s, ...)``, so the same code on the same CPU gives the same
-numbers).
+numbers). With ``--games``, the agent trains and is evaluated on those games alone
+(``run_all_games(..., games=...)``): a cheaper probe of a change aimed at a few games,
+read against the same command without the change.
 
 The runs go through ``visgail.studies.sweep.run_sweep`` on ``--workers`` processes (one
 torch thread each, as notebook 08's), cached under ``--out`` (default
@@ -38,7 +40,7 @@ from visgail.env.constants import ACTION_TYPES
 from visgail.learn.mission_bc import MissionBCConfig
 from visgail.learn.mission_policy import MissionPolicyConfig
 from visgail.paths import RUNS
-from visgail.studies.all_games import BUDGETS, VARIANTS, AllGamesBudget, run_all_games
+from visgail.studies.all_games import ALL_GAMES, BUDGETS, VARIANTS, AllGamesBudget, run_all_games
 from visgail.studies.sweep import run_sweep
 
 
@@ -105,23 +107,27 @@ def probe(
     settings: list[str],
     data_dir: str | None = None,
     save_dir: str | None = None,
+    games: list[int] | None = None,
 ) -> dict:
     """One probe run (a sweep job: its arguments are its cache key); with ``save_dir``, the
-    agent's weights go there as ``run_all_games(save_dir=...)`` writes them."""
+    agent's weights go there as ``run_all_games(save_dir=...)`` writes them; ``games``: the
+    games trained and evaluated (None: all 11)."""
     import torch
 
     torch.set_num_threads(1)
     budget = apply_settings(BUDGETS[base], settings)
     config = policy_config(variant, settings)
     return run_all_games(variant, seed, action_type=action_type, budget=budget, data_dir=data_dir, policy_config=config,
-                         save_dir=save_dir)  # fmt: skip
+                         save_dir=save_dir, games=ALL_GAMES if games is None else tuple(games))  # fmt: skip
 
 
-def weights_dir(out: Path, variant: str, action_type: str, base: str, settings: list[str], seed: int) -> Path:
+def weights_dir(
+    out: Path, variant: str, action_type: str, base: str, settings: list[str], seed: int, games: list[int] | None = None
+) -> Path:
     """Where ``--save-weights`` puts one run's ``bc.pt`` (and ``dagger.pt``): under ``out``,
     one folder per variant, action type and set of settings (named by a digest of the
-    budget and the settings), one per seed."""
-    digest = hashlib.sha256(json.dumps([base, settings]).encode()).hexdigest()[:10]
+    budget, the settings and ``--games`` if given), one per seed."""
+    digest = hashlib.sha256(json.dumps([base, settings] + ([] if games is None else [games])).encode()).hexdigest()[:10]
     return out / "weights" / f"{variant}_{action_type}-{digest}" / f"seed{seed}"
 
 
@@ -152,6 +158,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--variant", default="film", help=f"one of {list(VARIANTS)}")
     p.add_argument("--action-type", default="discrete", help=f"one of {list(ACTION_TYPES)}")
     p.add_argument("--budget", default="full", help=f"the budget changed, one of {sorted(BUDGETS)}")
+    p.add_argument("--games", type=int, nargs="+", default=None, help=f"train and evaluate on these games alone, "
+                   f"of {list(ALL_GAMES)} (default: all)")  # fmt: skip
     p.add_argument("--workers", type=int, default=2, help="processes, one run and one torch thread each")
     p.add_argument("--out", type=Path, default=RUNS / "probes" / "all_games", help="the sweep cache")
     p.add_argument("--data-dir", default=None, help="the expert demonstrations' cache (default: data/)")
@@ -164,6 +172,8 @@ def main(argv: list[str] | None = None) -> int:
         p.error(f"unknown --action-type {args.action_type!r}: choose one of {list(ACTION_TYPES)}")
     if args.workers < 1:
         p.error(f"--workers must be >= 1, got {args.workers}")
+    if args.games is not None and (not args.games or any(g not in ALL_GAMES for g in args.games)):
+        p.error(f"unknown --games {args.games}: choose among {list(ALL_GAMES)}")
     if args.budget not in BUDGETS:
         p.error(f"unknown --budget {args.budget!r}: choose one of {sorted(BUDGETS)}")
     try:
@@ -173,13 +183,16 @@ def main(argv: list[str] | None = None) -> int:
         p.error(str(e))
     data_dir = None if args.data_dir is None else str(Path(args.data_dir).resolve())
     jobs = [dict(variant=args.variant, seed=s, action_type=args.action_type, base=args.budget, settings=args.settings,
-                 data_dir=data_dir) for s in args.seeds]  # fmt: skip
+                 data_dir=data_dir) | ({} if args.games is None else {"games": args.games})
+            for s in args.seeds]  # fmt: skip
     if args.save_weights:
         for job in jobs:
-            parts = (args.variant, args.action_type, args.budget, args.settings, job["seed"])
+            parts = (args.variant, args.action_type, args.budget, args.settings, job["seed"], args.games)
             where = weights_dir(args.out.resolve(), *parts)
             job["save_dir"] = str(where)
     desc = f"{args.variant} {args.action_type} {' '.join(args.settings) or '(as notebook 08)'}"
+    if args.games is not None:
+        desc += f" games {' '.join(map(str, args.games))}"
     context = {"budget": asdict(budget)} | ({} if config is None else {"policy": asdict(config)})
     results = run_sweep(probe, jobs, cache_dir=args.out, workers=args.workers, desc=desc, context=context)
     print(desc)
