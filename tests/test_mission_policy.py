@@ -410,9 +410,9 @@ def test_the_position_pointer_points_by_position_whatever_the_words():
         policy = MissionPolicy(MissionPolicyConfig(memory=8, film_memory=film_memory), discrete=True)
         mission = policy.read(orders)
         with torch.no_grad():
-            query = policy.word_query(hidden).unsqueeze(-1) / mission.keys.shape[-1] ** 0.5
-            weights[film_memory] = (mission.keys @ query).squeeze(-1).softmax(-1)
+            weights[film_memory] = policy.pointer_weights(mission, hidden)
             pointed = policy.pointed_word(mission, hidden)
+        assert torch.allclose(weights[film_memory].sum(1), torch.ones(2))
         expected = (weights[film_memory].unsqueeze(-1) * mission.words).sum(1)
         assert torch.allclose(pointed, expected, atol=1e-6)
     assert torch.allclose(weights["positions"][0], weights["positions"][1], atol=1e-6)  # the same positions

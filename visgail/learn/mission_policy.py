@@ -225,13 +225,17 @@ class MissionPolicy(nn.Module):
         keys = self.word_key(words + where if self.config.film_memory == "words" else where.expand_as(words))
         return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None])
 
-    def pointed_word(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
-        """``film_memory`` ``"words"`` or ``"positions"``: the ``(B, embed)`` embedding of the
-        mission word the ``(B, memory)`` state points at (attention weights over the tokens, padding masked)."""
+    def pointer_weights(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
+        """``film_memory`` ``"words"`` or ``"positions"``: ``(B, L)`` attention weights of the
+        ``(B, memory)`` state's pointer over the mission's tokens (padding at 0; rows sum to 1)."""
         query = self.word_query(hidden).unsqueeze(-1) / mission.keys.shape[-1] ** 0.5  # scaled dot product
         scores = (mission.keys @ query).squeeze(-1)  # (B, L)
-        weights = scores.masked_fill(~mission.mask, float("-inf")).softmax(-1)
-        return (weights.unsqueeze(-1) * mission.words).sum(1)
+        return scores.masked_fill(~mission.mask, float("-inf")).softmax(-1)
+
+    def pointed_word(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
+        """``film_memory`` ``"words"`` or ``"positions"``: the ``(B, embed)`` embedding of the
+        mission word the ``(B, memory)`` state points at (``pointer_weights`` over the words)."""
+        return (self.pointer_weights(mission, hidden).unsqueeze(-1) * mission.words).sum(1)
 
     def cell_inputs(self, cells: torch.Tensor) -> torch.Tensor:
         """``(N, 3, 10, 10)`` prepared frames -> ``(N, C, 5)``: each cell's colour and centre."""
