@@ -59,8 +59,8 @@ class MissionBCConfig:
     """Decoupled weight decay (AdamW, Loshchilov & Hutter 2019); 0: plain Adam (``optimizer``)."""
     max_grad_norm: float = 0.0
     """Each Adam step's gradient rescaled to at most this L2 norm over all parameters
-    (``torch.nn.utils.clip_grad_norm_``; 0.5 is CleanRL's and BabyAI's default for
-    recurrent agents); 0: not clipped."""
+    (``torch.nn.utils.clip_grad_norm_``; CleanRL's PPO clips at 0.5); 0: not clipped.
+    Off in notebook 08; its probe with ``film_memory="positions"`` is in ``notebooks/08_probes.md``."""
     ema_decay: float = 0.0
     """Each ``train_bc`` call ends with the policy's weights set to their exponential moving
     average over the call's Adam steps, ``avg <- decay * avg + (1 - decay) * w`` after each

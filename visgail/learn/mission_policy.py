@@ -145,10 +145,11 @@ class MissionPolicyConfig:
     took Game 2 from 1.75x and 1.55x the expert's steps to 1.07x and 1.02x but its held-out
     order from 99.5% success to 29.5% and 71.0%, and ``"words"`` trained unstably (its loss
     rising by up to 0.8 nats a step from one epoch to the next). ``"positions"`` with
-    ``MissionBCConfig.max_grad_norm`` 0.5, all 11 games (2026-12-24, ``notebooks/08_probes.md``):
-    every game within 1.2x on seeds 0 and 1 (Game 2 1.10x and 1.18x), at 1.7x the CPU time,
-    and Game 2's held-out order at 23.0% success on seed 0, where the pointer codes the
-    episode's phase instead of pointing at the goal due (``tools/pointer.py``)."""
+    ``MissionBCConfig.max_grad_norm`` 0.5, all 11 games, 5 seeds (2026-12-24,
+    ``notebooks/08_probes.md``): Game 2 at 1.17x the expert's steps (run d 1.51x), faster on
+    every seed, at 1.6x the CPU time, and Game 2's held-out order at 23% and 64% success on
+    seeds 0 and 3, whose pointers code the episode's phase instead of pointing at the goal due
+    (``tools/pointer.py``)."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
