@@ -86,7 +86,8 @@ def test_memory_carries_the_past_and_only_with_a_gru(memory):
 
 
 @pytest.mark.parametrize(
-    ("context", "film_memory"), [(False, "none"), (True, "none"), (True, "state"), (True, "words")]
+    ("context", "film_memory"),
+    [(False, "none"), (True, "none"), (True, "state"), (True, "words"), (True, "positions")],
 )
 def test_truncated_backprop_gives_the_same_loss_as_whole_episodes(context, film_memory):
     torch.manual_seed(0)
