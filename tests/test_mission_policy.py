@@ -233,17 +233,25 @@ def test_bc_with_loss_per_state_learns_and_differs_from_per_batch():
     assert not torch.equal(runs["batch"], runs["state"])
 
 
+def _fit_two_games(config: MissionBCConfig, seed: int, watch=None):
+    """6 epochs of ``train_bc`` on ``_two_games(seed)`` with ``config.optimizer``; asserts
+    that the loss fell. ``watch(policy, opt)``, if given, runs before training and its value
+    is returned beside the policy and its optimiser."""
+    policy, data = _two_games(seed)
+    opt, history = config.optimizer(policy), []
+    watched = None if watch is None else watch(policy, opt)
+    train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
+    assert history[-1]["train_loss"] < history[0]["train_loss"]  # it learns
+    return policy, opt, watched
+
+
 def test_weight_decay_makes_the_optimiser_adamw_and_shrinks_the_weights():
     norms = {}
     for wd in (0.0, 0.5):
-        policy, data = _two_games(6)
-        config = MissionBCConfig(lr=2e-3, batch_episodes=1, weight_decay=wd)
-        opt, history = config.optimizer(policy), []
+        policy, opt, _ = _fit_two_games(MissionBCConfig(lr=2e-3, batch_episodes=1, weight_decay=wd), 6)
         assert (
             type(opt) is (torch.optim.AdamW if wd else torch.optim.Adam) and opt.param_groups[0]["weight_decay"] == wd
         )
-        train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
-        assert history[-1]["train_loss"] < history[0]["train_loss"]  # it learns either way
         norms[wd] = float(_weights(policy).norm())
     assert norms[0.5] < norms[0.0]  # the same start and batches, pulled towards 0
     for bad in (-0.1, float("nan")):
@@ -265,13 +273,8 @@ def _record_grad_norms(policy: MissionPolicy, opt: torch.optim.Optimizer) -> lis
 def test_max_grad_norm_clips_each_steps_gradient_and_learns():
     seen = {}
     for clip in (0.0, 0.05):
-        policy, data = _two_games(7)
         config = MissionBCConfig(lr=2e-3, batch_episodes=1, max_grad_norm=clip)
-        opt, history = config.optimizer(policy), []
-        norms = _record_grad_norms(policy, opt)
-        train_bc(policy, data, config, epochs=6, opt=opt, rng=np.random.default_rng(0), history=history, phase="bc")
-        assert history[-1]["train_loss"] < history[0]["train_loss"]  # it learns either way
-        seen[clip] = norms
+        _, _, seen[clip] = _fit_two_games(config, 7, watch=_record_grad_norms)
     assert max(seen[0.0]) > 0.05  # unclipped, the gradients are larger than the bound
     assert max(seen[0.05]) <= 0.05 * (1 + 1e-5)
     for bad in (-1.0, float("inf")):
