@@ -147,7 +147,7 @@ class MissionPolicyConfig:
     rising by up to 0.8 nats a step from one epoch to the next). ``"positions"`` with
     ``MissionBCConfig.max_grad_norm`` 0.5, all 11 games, 5 seeds (2026-12-24,
     ``notebooks/08_probes.md``): Game 2 at 1.17x the expert's steps (run d 1.51x), faster on
-    every seed, at 1.6x the CPU time, and Game 2's held-out order at 23% and 64% success on
+    every seed, at 1.1-1.8x the CPU time, and Game 2's held-out order at 23% and 64% success on
     seeds 0 and 3, whose pointers code the episode's phase instead of pointing at the goal due
     (``tools/pointer.py``)."""
 
