@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections import Counter
+from functools import cache
 from pathlib import Path
 
 import numpy as np
@@ -31,12 +32,17 @@ from visgail.env.expert import find_world
 from visgail.learn.evaluate import evaluate
 from visgail.learn.mission import tokenize
 from visgail.learn.mission_env import MissionEnvPolicy
-from visgail.learn.mission_policy import MissionPolicy
+from visgail.learn.mission_policy import POINTERS, MissionPolicy
 from visgail.studies.all_games import EVAL_SEED, load_mission_policy
 from visgail.studies.all_games_data import layout_seeds
 
 GAME = 2
-POINTERS = ("words", "positions")
+
+
+@cache
+def goal_digits(mission: str) -> tuple[int, ...]:
+    """The token positions of ``mission``'s digits (Game 2: each goal's, in order)."""
+    return tuple(k for k, token in enumerate(tokenize(mission)) if token.isdigit())
 
 
 class PointerRecorder(MissionEnvPolicy):
@@ -62,7 +68,7 @@ class PointerRecorder(MissionEnvPolicy):
         missions = [world.missions[i] for i in index]
         top = self.policy.pointer_weights(self.policy.read(missions), self.hidden[index]).argmax(-1).tolist()
         for mission, passed, position in zip(missions, world.progress[index].tolist(), top):
-            digits = [k for k, token in enumerate(tokenize(mission)) if token.isdigit()]
+            digits = goal_digits(mission)
             self.counts[(passed, position)] += 1
             self.steps[passed] += 1
             self.due[passed] += int(passed < len(digits) and position == digits[passed])

@@ -48,6 +48,8 @@ from visgail.learn.nets import action_distribution, trunk
 CONDITIONINGS: tuple[str, ...] = ("film", "concat", "none")
 FILM_MEMORIES: tuple[str, ...] = ("none", "state", "words", "positions")
 """``MissionPolicyConfig.film_memory``'s choices."""
+POINTERS: tuple[str, ...] = ("words", "positions")
+"""The ``film_memory`` choices that read the mission through a pointer (``pointer_weights``)."""
 MAX_MISSION_TOKENS = 32
 """Positions of the ``film_memory`` ``"words"`` and ``"positions"`` pointer (the 11 games'
 missions have at most 20 tokens)."""
@@ -189,7 +191,7 @@ class MissionPolicy(nn.Module):
         from_memory = {"none": 0, "state": c.memory, "words": c.embed, "positions": c.embed}[c.film_memory]
         film_in = c.mission_hidden + (c.cell_hidden if c.frame_context else 0) + from_memory
         self.film = nn.Linear(film_in, 2 * c.cell_hidden) if c.conditioning == "film" else None
-        if c.film_memory in ("words", "positions"):
+        if c.film_memory in POINTERS:
             self.positions = nn.Embedding(MAX_MISSION_TOKENS, c.embed)
             self.word_key = nn.Linear(c.embed, c.embed)
             self.word_query = nn.Linear(c.memory, c.embed)
@@ -218,7 +220,7 @@ class MissionPolicy(nn.Module):
         ``film_memory`` ``"words"`` or ``"positions"``), or None when the policy reads none."""
         if self.mission is None:
             return None
-        if self.config.film_memory not in ("words", "positions"):
+        if self.config.film_memory not in POINTERS:
             return self.mission(list(missions))
         summary, words, lengths = self.mission.read(list(missions))  # words (B, L, embed)
         if words.shape[1] > MAX_MISSION_TOKENS:
