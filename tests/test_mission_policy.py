@@ -423,6 +423,35 @@ def test_the_position_pointer_points_by_position_whatever_the_words():
     assert not torch.allclose(weights["words"][0], weights["words"][1], atol=1e-3)  # the words move it
 
 
+def test_film_summary_dropout_zeroes_films_summary_for_the_drawn_episodes_in_training_only():
+    torch.manual_seed(0)
+    config = MissionPolicyConfig(memory=8, film_memory="positions", film_summary_dropout=0.5)
+    policy = MissionPolicy(config, discrete=True)
+    plain = MissionPolicy(MissionPolicyConfig(memory=8, film_memory="positions"), discrete=True)
+    plain.load_state_dict(policy.state_dict())
+    images, missions = _frames(6)
+    cells, hidden = policy.prepare(images).unsqueeze(1), torch.zeros(6, 8)
+    mission = policy.read(missions)
+    with torch.no_grad():
+        policy.eval(), plain.eval()
+        assert torch.equal(policy.unroll(cells, mission, hidden)[0], plain.unroll(cells, mission, hidden)[0])
+        policy.train(), plain.train()
+        torch.manual_seed(1)
+        keep = (torch.rand(6, 1) >= 0.5).float()  # the draw unroll makes next
+        torch.manual_seed(1)
+        dropped = policy.unroll(cells, mission, hidden)[0]
+        expected = plain.unroll(cells, mission._replace(film_summary=mission.summary * keep), hidden)[0]
+        assert 0 < keep.sum() < 6  # some episodes dropped, some kept
+        assert torch.equal(dropped, expected)
+        kept = plain.unroll(cells, mission, hidden)[0]
+        rows = keep[:, 0].bool()
+        assert torch.equal(dropped[rows], kept[rows]) and not torch.allclose(dropped[~rows], kept[~rows])
+    for bad, match in [(dict(film_summary_dropout=1.0), r"\[0, 1\)"), (dict(film_summary_dropout=-0.1), r"\[0, 1\)"),
+                       (dict(film_memory="state"), "needs a pointer")]:  # fmt: skip
+        with pytest.raises(ValueError, match=match):
+            MissionPolicyConfig(**{"memory": 8, "film_memory": "positions", "film_summary_dropout": 0.5, **bad})
+
+
 def test_frame_context_needs_film():
     with pytest.raises(ValueError, match="frame_context.*film"):
         MissionPolicyConfig(frame_context=True, conditioning="concat")

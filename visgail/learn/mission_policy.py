@@ -59,16 +59,23 @@ class Mission(NamedTuple):
     """A batch of read missions with ``film_memory`` ``"words"`` or ``"positions"``:
     ``summary`` ``(B, mission_hidden)`` (the mission GRU's last state), ``keys`` ``(B, L,
     embed)`` (each token's word and position, or position alone), ``words`` ``(B, L,
-    embed)`` (each token's word embedding), ``mask`` ``(B, L)`` bool (True on real tokens)."""
+    embed)`` (each token's word embedding), ``mask`` ``(B, L)`` bool (True on real tokens);
+    ``film_summary`` ``(B, mission_hidden)``: the summary FiLM reads (``summary``, or zeros
+    for the episodes whose summary ``MissionPolicyConfig.film_summary_dropout`` dropped)."""
 
     summary: torch.Tensor
     keys: torch.Tensor
     words: torch.Tensor
     mask: torch.Tensor
+    film_summary: torch.Tensor
 
 
 def _summary(mission: torch.Tensor | Mission | None) -> torch.Tensor | None:
     return mission.summary if isinstance(mission, Mission) else mission
+
+
+def _film_summary(mission: torch.Tensor | Mission | None) -> torch.Tensor | None:
+    return mission.film_summary if isinstance(mission, Mission) else mission
 
 
 @dataclass(frozen=True)
@@ -153,6 +160,15 @@ class MissionPolicyConfig:
     seeds 0 and 3, whose pointers code the episode's phase instead of pointing at the goal due
     (``tools/pointer.py``)."""
 
+    film_summary_dropout: float = 0.0
+    """With a pointer (``film_memory`` ``"words"`` or ``"positions"``), the probability that an
+    episode's FiLM context lacks the mission summary (zeros in its place) for one
+    ``unroll`` call in training (``module.train()``; drawn per episode from torch's global
+    generator; never in ``eval()``): its score maps must then light what the pointed-at word
+    names, so that the pointer has to read the mission rather than code the episode's phase
+    for FiLM to decode with the summary (``tools/pointer.py``: seed 0's pointer in the
+    2026-12-24 probe). The later layers read the summary always. 0: never dropped."""
+
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
             raise ValueError(f"unknown conditioning {self.conditioning!r}: choose one of {list(CONDITIONINGS)}")
@@ -172,6 +188,13 @@ class MissionPolicyConfig:
         if self.film_memory != "none" and (self.conditioning != "film" or self.memory == 0):
             got = f"conditioning={self.conditioning!r}, memory={self.memory!r}"
             raise ValueError(f"film_memory={self.film_memory!r} needs conditioning='film' and memory > 0, got {got}")
+        if not (0 <= self.film_summary_dropout < 1):
+            raise ValueError(f"film_summary_dropout must be in [0, 1), got {self.film_summary_dropout!r}")
+        if self.film_summary_dropout > 0 and self.film_memory not in POINTERS:
+            raise ValueError(
+                f"film_summary_dropout > 0 needs a pointer, film_memory one of {list(POINTERS)}, "
+                f"got {self.film_memory!r}"
+            )
 
 
 class MissionPolicy(nn.Module):
@@ -230,7 +253,7 @@ class MissionPolicy(nn.Module):
             )
         where = self.positions.weight[: words.shape[1]]
         keys = self.word_key(words + where if self.config.film_memory == "words" else where.expand_as(words))
-        return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None])
+        return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None], summary)
 
     def pointer_weights(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
         """``film_memory`` ``"words"`` or ``"positions"``: ``(B, L)`` attention weights of the
@@ -262,7 +285,7 @@ class MissionPolicy(nn.Module):
         raw per-cell scores of the score maps (steps 1-3 before the softmaxes)."""
         h = cells if cells.dim() == 3 else self.cell_features(cells)  # (N, C, cell_hidden)
         if self.film is not None:
-            context = [_summary(mission)] + ([h.amax(1)] if self.config.frame_context else [])
+            context = [_film_summary(mission)] + ([h.amax(1)] if self.config.frame_context else [])
             if self.config.film_memory != "none":
                 if hidden is None:
                     raise ValueError(
@@ -309,7 +332,12 @@ class MissionPolicy(nn.Module):
         self, cells: torch.Tensor, mission: torch.Tensor | None, hidden: torch.Tensor, steps: torch.Tensor | None
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """``unroll`` with ``film_memory`` ``"state"``, ``"words"`` or ``"positions"``:
-        step 1 once per state, steps 2-5 step by step."""
+        step 1 once per state, steps 2-5 step by step (FiLM's summary dropped per episode with
+        ``film_summary_dropout`` in training)."""
+        p = self.config.film_summary_dropout
+        if p > 0 and self.training and isinstance(mission, Mission):
+            keep = (torch.rand(mission.summary.shape[0], 1) >= p).to(mission.summary.dtype)
+            mission = mission._replace(film_summary=mission.summary * keep)
         h = per_step(lambda x, _: self.cell_features(x), cells, None, steps)  # (B, T, C, cell_hidden)
         outs = []
         for frame in h.unbind(1):  # unbind's backward stacks once; h[:, t]'s zero-fills h per step
