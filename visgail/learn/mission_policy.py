@@ -167,7 +167,10 @@ class MissionPolicyConfig:
     generator; never in ``eval()``): its score maps must then light what the pointed-at word
     names, so that the pointer has to read the mission rather than code the episode's phase
     for FiLM to decode with the summary (``tools/pointer.py``: seed 0's pointer in the
-    2026-12-24 probe). The later layers read the summary always. 0: never dropped."""
+    2026-12-24 probe). The later layers read the summary always. 0: never dropped (notebook
+    08). Its probe at 0.5 (``film_memory="positions"``, gradients clipped at 0.5; all 11 games;
+    ``notebooks/08_probes.md``): seed 3 kept Game 2's held-out order (99.4% success, from 64.0%)
+    with every game within 1.2x the expert's steps, and seeds 0 and 1 trained unstably."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
