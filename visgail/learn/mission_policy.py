@@ -170,7 +170,8 @@ class MissionPolicyConfig:
     2026-12-24 probe). The later layers read the summary always. 0: never dropped (notebook
     08). Its probe at 0.5 (``film_memory="positions"``, gradients clipped at 0.5; all 11 games;
     ``notebooks/08_probes.md``): seed 3 kept Game 2's held-out order (99.4% success, from 64.0%)
-    with every game within 1.2x the expert's steps, and seeds 0 and 1 trained unstably."""
+    with every game within 1.2x the expert's steps; seed 0 trained unstably at notebook 08's
+    learning rate (1e-3), and at 5e-4 seeds 0 and 1 trained smoothly, seed 1 meeting every target."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
