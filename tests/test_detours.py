@@ -118,3 +118,43 @@ def test_the_expert_makes_no_order_error_and_a_random_walk_does():
     r = detours.detours(RandomMoves(), 2, seeds, action_type="discrete")["order"]
     assert r["detoured"] > 0.9 and r["early"] > 0.5 and 0.1 < r["worst_tenth"] < 1.0
     assert "worst 10% of episodes" in detours._order_line(r)
+
+
+def _red_layout(agent, goal=(4, 5), far=(9, 0)):
+    from visgail.env.constants import Obj
+    from visgail.env.games import Layout
+
+    region = np.zeros((10, 10), bool)
+    region[goal[1], goal[0]] = True
+    return Layout(((Obj.GOAL0, *goal), (Obj.INDICATOR_RED, 0, 5)), agent, (far,), region, "")
+
+
+def test_another_corner_counts_only_off_the_shortest_way_to_the_far_one():
+    """Goal0 at (4, 5), so the far corner is (9, 0): by way of (9, 9) from (9, 3) counts;
+    from (0, 3) by way of (0, 0), on a shortest way to (9, 0), does not; nor does a corner
+    after the far one, or a straight walk."""
+    layout = _red_layout((9, 3))
+    straight = _walk((9, 3), (9, 0)) + [(9, 0)]
+    assert not detours.other_corner_first(layout, straight)
+    assert detours.other_corner_first(layout, _walk((9, 3), (9, 9)) + _walk((9, 9), (9, 0)) + [(9, 0)])
+    assert not detours.other_corner_first(layout, straight + _walk((9, 0), (0, 0)) + [(0, 0)])
+    assert detours.other_corner_first(layout, _walk((9, 3), (9, 9)) + [(9, 9)])  # never reached the far one
+    on_way = _red_layout((0, 3))
+    assert not detours.other_corner_first(on_way, _walk((0, 3), (0, 0)) + _walk((0, 0), (9, 0)) + [(9, 0)])
+
+
+def test_goal0_on_a_middle_row_or_column_is_central():
+    def at(x, y):
+        return _red_layout((0, 0), goal=(x, y))
+
+    assert detours.CENTRE == (4, 5)
+    assert detours.central_goal(at(4, 0)) and detours.central_goal(at(9, 5)) and detours.central_goal(at(5, 5))
+    assert not detours.central_goal(at(3, 6)) and not detours.central_goal(at(0, 9))
+
+
+def test_the_expert_never_goes_to_another_corner_first():
+    s = detours.detours(expert_policy(seed=0), 4, detours.layout_list(4, 60, "fresh", 0), action_type="discrete")
+    c = s["red_other_corner"]
+    assert c["central"]["n"] + c["elsewhere"]["n"] == s["red"]["n"] > 0
+    assert c["central"]["other"] == c["elsewhere"]["other"] == 0 and c["central"]["success"] is None
+    assert "0 of" in detours._corner_line(c) and "middle row or column" in detours._corner_line(c)

@@ -13,7 +13,10 @@ policy and game: success, mean steps, the fewest moves, and per leg its mean ext
 and the share of episodes with more than ``DETOUR`` extra (failed episodes count up to
 the leg they did not finish). Game 4 (the indicator: red means the far corner first) is
 also split by the indicator's colour, with the red episodes that stepped on Goal0 before
-the corner (the wrong plan, repaired by walking on). For games with waypoints a second
+the corner (the wrong plan, repaired by walking on), and those that went to another corner
+first (off the shortest way to the far one), apart for Goal0 on one of the grid's two middle
+rows or columns (``central``: there the far corner turns on one cell of Goal0's place) and
+elsewhere, with their success. For games with waypoints a second
 line says how concentrated the extra moves are (the worst 10% of episodes' share) and how
 often the episodes more than ``DETOUR`` over the fewest stood on a target before its turn
 or came back onto one already passed (``order_errors``).
@@ -35,9 +38,9 @@ from typing import Any
 
 import numpy as np
 
-from visgail.env.constants import ACTION_TYPES, Obj
+from visgail.env.constants import ACTION_TYPES, GRID_SIZE, Obj
 from visgail.env.expert import find_world
-from visgail.env.games import GAME_CLASSES, Layout, get_game
+from visgail.env.games import CORNERS, GAME_CLASSES, Layout, get_game
 from visgail.env.world import cell_of
 from visgail.learn.evaluate import EnvPolicy, evaluate, expert_policy
 from visgail.learn.mission_env import MissionEnvPolicy
@@ -127,7 +130,9 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
     ``steps`` and ``fewest`` (means), ``legs`` (per leg: ``extra``, its mean over the
     episodes that finished it, and ``detours``, the share of those with more than
     ``DETOUR``), and for Game 4 ``red`` / ``green`` (the same by the indicator's colour)
-    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner); for games
+    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner) and
+    ``red_other_corner`` (``"central"`` and ``"elsewhere"``, by Goal0's place: ``n`` red
+    episodes, ``other`` of them at another corner first, their ``success``); for games
     with waypoints, ``order``: ``worst_tenth`` (the share of all extra moves in the worst 10%
     of episodes), ``detoured`` (the share of episodes more than ``DETOUR`` over the fewest
     moves) and, among those, ``early`` and ``back`` (``order_errors``), with
@@ -162,7 +167,35 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
         green = sorted(set(range(len(seeds))) - set(red))
         out["red"], out["green"] = summary(red), summary(green)
         out["red_goal_first"] = sum(_goal_before_corner(rec.layouts[i], rec.paths[i]) for i in red)
+        out["red_other_corner"] = {}
+        for part in ("central", "elsewhere"):
+            rows = [i for i in red if central_goal(rec.layouts[i]) == (part == "central")]
+            other = [i for i in rows if other_corner_first(rec.layouts[i], rec.paths[i])]
+            ok = float(res.successes[other].mean()) if other else None
+            out["red_other_corner"][part] = {"n": len(rows), "other": len(other), "success": ok}
     return out
+
+
+CENTRE: tuple[int, int] = (GRID_SIZE // 2 - 1, GRID_SIZE // 2)
+"""The grid's two middle rows (and columns): Goal0 on one of them has its far corner one cell
+from changing."""
+
+
+def central_goal(layout: Layout) -> bool:
+    """Whether ``layout``'s Goal0 stands on one of the grid's two middle rows or columns."""
+    x, y = next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
+    return x in CENTRE or y in CENTRE
+
+
+def other_corner_first(layout: Layout, path: list[tuple[int, int]]) -> bool:
+    """Whether a Game 4 ``path`` with a corner to visit stood on another corner before it,
+    off every shortest way from the start to it (the cell after ``j`` moves is on one when
+    ``j`` plus its distance to the corner is the start's distance)."""
+    far = tuple(layout.waypoints[0])
+    until = path.index(far) if far in path else len(path)
+    corners = set(CORNERS.values()) - {far}
+    direct = _manhattan(layout.agent, far)
+    return any(c in corners and j + _manhattan(c, far) > direct for j, c in enumerate(path[:until]))
 
 
 def _goal_before_corner(layout: Layout, path: list[tuple[int, int]]) -> bool:
@@ -190,6 +223,14 @@ def _line(name: str, s: dict[str, Any]) -> str:
     )
     return (f"{name}: n {s['n']}, success {100 * s['success']:.1f}%, {s['steps']:.2f} steps (fewest "
             f"{s['fewest']:.2f}); extra moves per leg (share over {DETOUR}): {legs}")  # fmt: skip
+
+
+def _corner_line(c: dict[str, dict[str, Any]]) -> str:
+    def part(d: dict[str, Any]) -> str:
+        return f"{d['other']} of {d['n']}" + ("" if d["success"] is None else f" (success {100 * d['success']:.0f}%)")
+
+    return (f"red episodes at another corner first: {part(c['central'])} with Goal0 on a middle row or "
+            f"column, {part(c['elsewhere'])} elsewhere")  # fmt: skip
 
 
 def _order_line(o: dict[str, Any]) -> str:
@@ -241,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
                 for colour in ("red", "green"):
                     print("    " + _line(colour, s[colour]))
                 print(f"    red episodes on Goal0 before the corner: {s['red_goal_first']} of {s['red']['n']}")
+                print("    " + _corner_line(s["red_other_corner"]))
     return 0
 
 
