@@ -183,7 +183,7 @@ from changing."""
 
 def central_goal(layout: Layout) -> bool:
     """Whether ``layout``'s Goal0 stands on one of the grid's two middle rows or columns."""
-    x, y = next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
+    x, y = _goal0(layout)
     return x in CENTRE or y in CENTRE
 
 
@@ -192,17 +192,23 @@ def other_corner_first(layout: Layout, path: list[tuple[int, int]]) -> bool:
     off every shortest way from the start to it (the cell after ``j`` moves is on one when
     ``j`` plus its distance to the corner is the start's distance)."""
     far = tuple(layout.waypoints[0])
-    until = path.index(far) if far in path else len(path)
     corners = set(CORNERS.values()) - {far}
     direct = _manhattan(layout.agent, far)
-    return any(c in corners and j + _manhattan(c, far) > direct for j, c in enumerate(path[:until]))
+    return any(c in corners and j + _manhattan(c, far) > direct for j, c in enumerate(_before_corner(layout, path)))
+
+
+def _goal0(layout: Layout) -> tuple[int, int]:
+    return next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
+
+
+def _before_corner(layout: Layout, path: list[tuple[int, int]]) -> list[tuple[int, int]]:
+    """The cells of a Game 4 ``path`` with a corner to visit before it first stands there."""
+    corner = tuple(layout.waypoints[0])
+    return path[: path.index(corner)] if corner in path else path
 
 
 def _goal_before_corner(layout: Layout, path: list[tuple[int, int]]) -> bool:
-    goal = next((x, y) for o, x, y in layout.objects if o is Obj.GOAL0)
-    corner = tuple(layout.waypoints[0])
-    until = path.index(corner) if corner in path else len(path)
-    return goal in path[:until]
+    return _goal0(layout) in _before_corner(layout, path)
 
 
 def layout_list(game: int, n: int, layouts: str, seed: int) -> list[int]:
