@@ -452,6 +452,48 @@ def test_film_summary_dropout_zeroes_films_summary_for_the_drawn_episodes_in_tra
             MissionPolicyConfig(**{"memory": 8, "film_memory": "positions", "film_summary_dropout": 0.5, **bad})
 
 
+def test_film_summary_dropout_games_drops_only_the_named_games_episodes():
+    torch.manual_seed(0)
+    config = MissionPolicyConfig(memory=8, film_memory="positions", film_summary_dropout=0.5,
+                                 film_summary_dropout_games=(2,))  # fmt: skip
+    policy = MissionPolicy(config, discrete=True).train()
+    plain = MissionPolicy(MissionPolicyConfig(memory=8, film_memory="positions"), discrete=True).train()
+    plain.load_state_dict(policy.state_dict())
+    images, missions = _frames(6)
+    games = [2, 4, 2, 4, 2, 4]
+    cells, hidden = policy.prepare(images).unsqueeze(1), torch.zeros(6, 8)
+    mission = policy.read(missions, games)
+    assert mission.droppable.tolist() == [True, False] * 3
+    with torch.no_grad():
+        torch.manual_seed(3)
+        draw = torch.rand(6, 1) >= 0.5  # the draw unroll makes next
+        keep = (draw | ~mission.droppable[:, None]).float()
+        torch.manual_seed(3)
+        dropped = policy.unroll(cells, mission, hidden)[0]
+        expected = plain.unroll(cells, mission._replace(film_summary=mission.summary * keep), hidden)[0]
+        assert not draw[1::2].all() and keep[1::2].all()  # a Game 4 episode drawn, and kept
+        assert not keep[::2].all()  # a Game 2 episode dropped
+        assert torch.equal(dropped, expected)
+        with pytest.raises(ValueError, match="games=..."):
+            policy.unroll(cells, policy.read(missions), hidden)  # no games in training
+        policy.eval()
+        policy.unroll(cells, policy.read(missions), hidden)  # evaluation needs none
+    with pytest.raises(ValueError, match="each of the 6 missions"):
+        policy.read(missions, games[:5])
+    data = Episodes(cells=policy.prepare(images).repeat(2, 1, 1, 1), actions=torch.tensor([0, 1, 2, 3] * 3),
+                    starts=np.array([0, 5, 7, 12]), missions=missions[:3], games=np.array([2, 4, 2]))  # fmt: skip
+    batch = data.batch(np.array([2, 1]))
+    assert batch.games.tolist() == [2, 4]  # episode_loss hands them to read in training
+    policy.train()
+    episode_loss(policy, batch, 2, torch.optim.Adam(policy.parameters(), lr=1e-3))
+    for bad in [(0,), (12,), 2, "2", (2.0,)]:
+        with pytest.raises(ValueError, match="film_summary_dropout_games must be a tuple of game numbers 1-11"):
+            MissionPolicyConfig(memory=8, film_memory="positions", film_summary_dropout=0.5,
+                                film_summary_dropout_games=bad)  # fmt: skip
+    with pytest.raises(ValueError, match="needs film_summary_dropout > 0"):
+        MissionPolicyConfig(memory=8, film_memory="positions", film_summary_dropout_games=(2,))
+
+
 def test_frame_context_needs_film():
     with pytest.raises(ValueError, match="frame_context.*film"):
         MissionPolicyConfig(frame_context=True, conditioning="concat")

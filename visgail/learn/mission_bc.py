@@ -252,7 +252,8 @@ class Episodes:
             mask[j, np.cumsum(r) - 1] = (
                 True if self.trained is None else self.trained[self.starts[e] : self.starts[e + 1]]
             )
-        return EpisodeBatch(cells, None if repeat == 0 else steps, actions, mask, [self.missions[e] for e in index])
+        missions = [self.missions[e] for e in index]
+        return EpisodeBatch(cells, None if repeat == 0 else steps, actions, mask, missions, self.games[index])
 
 
 class EpisodeBatch(NamedTuple):
@@ -263,13 +264,16 @@ class EpisodeBatch(NamedTuple):
     step ``t`` shows (``cells[b, steps[b, t]]``; padded steps show the episode's last
     state), or None when every step shows the next state (``T == S``); ``actions``
     ``(B, T[, 2])``; ``mask`` ``(B, T)`` bool: the steps whose action is trained (not a
-    repeat, not padding); ``missions``: ``B`` strings."""
+    repeat, not padding); ``missions``: ``B`` strings; ``games`` ``(B,)`` int64 or None:
+    each episode's game (read by ``episode_loss`` for
+    ``MissionPolicyConfig.film_summary_dropout_games`` alone)."""
 
     cells: torch.Tensor
     steps: torch.Tensor | None
     actions: torch.Tensor
     mask: torch.Tensor
     missions: list[str]
+    games: np.ndarray | None = None
 
     def framewise(self) -> EpisodeBatch:
         """The same batch with every step's frame stored (``steps`` None, ``cells``
@@ -303,7 +307,7 @@ def episode_loss(
     Returns (summed NLL, trained steps)."""
     b, t = batch.mask.shape
     hidden = policy.initial_state(b)
-    mission = policy.read(batch.missions)
+    mission = policy.read(batch.missions, batch.games)
     total, count = 0.0, int(batch.mask.sum())
     if per is not None and not (math.isfinite(per) and per > 0):
         raise ValueError(f"per must be a finite number > 0 or None, got {per!r}")
@@ -324,7 +328,7 @@ def episode_loss(
             opt.step()
             hidden = hidden.detach()
             if mission is not None and a + tbptt < t:
-                mission = policy.read(batch.missions)  # its graph was freed by the step
+                mission = policy.read(batch.missions, batch.games)  # its graph was freed by the step
         total += float(loss.detach()) * scale
     return total, count
 

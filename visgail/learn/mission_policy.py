@@ -36,6 +36,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import NamedTuple
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -61,13 +62,16 @@ class Mission(NamedTuple):
     embed)`` (each token's word and position, or position alone), ``words`` ``(B, L,
     embed)`` (each token's word embedding), ``mask`` ``(B, L)`` bool (True on real tokens);
     ``film_summary`` ``(B, mission_hidden)``: the summary FiLM reads (``summary``, or zeros
-    for the episodes whose summary ``MissionPolicyConfig.film_summary_dropout`` dropped)."""
+    for the episodes whose summary ``MissionPolicyConfig.film_summary_dropout`` dropped);
+    ``droppable`` ``(B,)`` bool or None: the episodes whose summary the dropout may drop (those
+    of ``MissionPolicyConfig.film_summary_dropout_games``; None: all)."""
 
     summary: torch.Tensor
     keys: torch.Tensor
     words: torch.Tensor
     mask: torch.Tensor
     film_summary: torch.Tensor
+    droppable: torch.Tensor | None = None
 
 
 def _summary(mission: torch.Tensor | Mission | None) -> torch.Tensor | None:
@@ -172,6 +176,11 @@ class MissionPolicyConfig:
     ``notebooks/08_probes.md``): seed 3 kept Game 2's held-out order (99.4% success, from 64.0%)
     with every game within 1.2x the expert's steps; seed 0 trained unstably at notebook 08's
     learning rate (1e-3), and at 5e-4 seeds 0 and 1 trained smoothly, seed 1 meeting every target."""
+    film_summary_dropout_games: tuple[int, ...] = ()
+    """The games whose episodes ``film_summary_dropout`` applies to (training only: ``read``
+    is then given each episode's game, which the policy's forward never sees); ``()``: every
+    game. The dropout is aimed at Game 2's ordered goals and costs Game 4 its corner
+    (``notebooks/08_probes.md``), so ``(2,)`` is its probe."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
@@ -199,6 +208,11 @@ class MissionPolicyConfig:
                 f"film_summary_dropout > 0 needs a pointer, film_memory one of {list(POINTERS)}, "
                 f"got {self.film_memory!r}"
             )
+        games = self.film_summary_dropout_games
+        if isinstance(games, (str, int)) or not all(isinstance(g, int) and 1 <= g <= 11 for g in games):
+            raise ValueError(f"film_summary_dropout_games must be a tuple of game numbers 1-11, got {games!r}")
+        if games and self.film_summary_dropout == 0:
+            raise ValueError("film_summary_dropout_games needs film_summary_dropout > 0")
 
 
 class MissionPolicy(nn.Module):
@@ -242,9 +256,12 @@ class MissionPolicy(nn.Module):
         """``(batch, memory)`` zeros: the hidden state at an episode's start."""
         return torch.zeros(batch, self.config.memory)
 
-    def read(self, missions: Sequence[str]) -> torch.Tensor | Mission | None:
+    def read(self, missions: Sequence[str], games: Sequence[int] | None = None) -> torch.Tensor | Mission | None:
         """``(B, mission_hidden)`` mission features (a ``Mission`` with
-        ``film_memory`` ``"words"`` or ``"positions"``), or None when the policy reads none."""
+        ``film_memory`` ``"words"`` or ``"positions"``), or None when the policy reads none.
+        ``games`` ``(B,)``: each mission's game, read only to mark the episodes
+        ``film_summary_dropout_games`` names (``Mission.droppable``; a training input, not
+        the policy's: ``forward`` passes none)."""
         if self.mission is None:
             return None
         if self.config.film_memory not in POINTERS:
@@ -257,7 +274,13 @@ class MissionPolicy(nn.Module):
             )
         where = self.positions.weight[: words.shape[1]]
         keys = self.word_key(words + where if self.config.film_memory == "words" else where.expand_as(words))
-        return Mission(summary, keys, words, torch.arange(words.shape[1]) < lengths[:, None], summary)
+        droppable = None
+        if games is not None and self.config.film_summary_dropout_games:
+            if len(games) != len(missions):
+                raise ValueError(f"games must give each of the {len(missions)} missions its game, got {len(games)}")
+            droppable = torch.from_numpy(np.isin(np.asarray(games), self.config.film_summary_dropout_games))
+        mask = torch.arange(words.shape[1]) < lengths[:, None]
+        return Mission(summary, keys, words, mask, summary, droppable)
 
     def pointer_weights(self, mission: Mission, hidden: torch.Tensor) -> torch.Tensor:
         """``film_memory`` ``"words"`` or ``"positions"``: ``(B, L)`` attention weights of the
@@ -340,7 +363,15 @@ class MissionPolicy(nn.Module):
         ``film_summary_dropout`` in training)."""
         p = self.config.film_summary_dropout
         if p > 0 and self.training and isinstance(mission, Mission):
-            keep = (torch.rand(mission.summary.shape[0], 1) >= p).to(mission.summary.dtype)
+            keep = torch.rand(mission.summary.shape[0], 1) >= p
+            if self.config.film_summary_dropout_games:
+                if mission.droppable is None:
+                    raise ValueError(
+                        "film_summary_dropout_games is set: in training, read(missions, games=...) must give "
+                        "each episode's game"
+                    )
+                keep = keep | ~mission.droppable[:, None]
+            keep = keep.to(mission.summary.dtype)
             mission = mission._replace(film_summary=mission.summary * keep)
         h = per_step(lambda x, _: self.cell_features(x), cells, None, steps)  # (B, T, C, cell_hidden)
         outs = []
