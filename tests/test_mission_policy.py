@@ -1,6 +1,7 @@
 """Issue 10's agent: the mission tokenizer, the recurrent FiLM policy, its BC and DAgger."""
 
 import inspect
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -172,6 +173,10 @@ def test_fit_bc_trains_on_the_initialisation_with_the_lowest_loss_after_its_trie
     assert [h["lr"] for h in history] == pytest.approx([config.epoch_lr(e, 4) for e in range(4)])
     again = fit_bc(make, data, config, seed=2, history=[])
     assert torch.equal(_weights(again.policy), _weights(fit.policy))  # reproducible from its seed
+    averaged = []
+    ema = fit_bc(make, data, replace(config, ema_decay=0.9), seed=2, history=averaged)
+    assert ema.restart_losses == fit.restart_losses and averaged == history  # the raw weights train alike
+    assert not torch.equal(_weights(ema.policy), _weights(fit.policy))  # and the run ends at their average
 
 
 @pytest.mark.parametrize(
@@ -179,7 +184,6 @@ def test_fit_bc_trains_on_the_initialisation_with_the_lowest_loss_after_its_trie
     [
         ({"restarts": 0}, "restarts must be a positive integer, got 0"),
         ({"restarts": 2, "restart_epochs": 11}, r"restart_epochs must be at most epochs \(10\), got 11"),
-        ({"restarts": 2, "ema_decay": 0.9}, "restarts > 1 with ema_decay > 0"),
     ],
 )
 def test_bad_restart_settings_are_clear_errors(kwargs, match):

@@ -137,3 +137,16 @@ def test_games_trains_and_evaluates_those_games_alone(tmp_path, capsys, one_thre
     assert tool.weights_dir(tmp_path, "film", "discrete", "quick", [], 0, [2, 4]) != tool.weights_dir(
         tmp_path, "film", "discrete", "quick", [], 0
     )
+
+
+def test_restarts_train_on_the_best_initialisation_and_the_probe_says_which(tmp_path, one_thread):
+    b = tool.apply_settings(BUDGETS["quick"], ["bc.epochs=2", "bc.restarts=2", "bc.restart_epochs=1", "n_eval=2"])
+    result = run_all_games("no_memory", 0, budget=b, games=(1, 5), data_dir=str(tmp_path / "data"))
+    fit = result["restarts"]
+    assert len(fit["losses"]) == 2 and fit["losses"][0] != fit["losses"][1]  # two different starts
+    assert fit["chosen"] == min(range(2), key=fit["losses"].__getitem__)
+    history = [h for h in result["history"] if h["phase"] == "bc"]
+    assert len(history) == 2 and history[0]["train_loss"] == min(fit["losses"])  # the chosen one's epochs
+    assert f"initialisation {fit['chosen']} of 2" in tool.summary(result)
+    plain = run_all_games("no_memory", 0, budget=BUDGETS["quick"], games=(1, 5), data_dir=str(tmp_path / "data"))
+    assert "restarts" not in plain and "initialisation" not in tool.summary(plain)

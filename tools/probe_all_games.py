@@ -135,6 +135,10 @@ def summary(result: dict) -> str:
     """The lines ``main`` prints for one run."""
     bc_loss = [h["train_loss"] for h in result["history"] if h["phase"] == "bc"][-1]
     head = f"seed {result['seed']}: final BC loss {bc_loss:.3f} nats a step, {result['cpu_s']:.0f} CPU-s"
+    if "restarts" in result:
+        r = result["restarts"]
+        losses = ", ".join(f"{x:.3f}" for x in r["losses"])
+        head += f"; initialisation {r['chosen']} of {len(r['losses'])} (tried losses {losses})"
     lines = [head]
     for row in ("bc", "dagger", "heldout", "dagger_heldout"):
         if row in result:

@@ -10,6 +10,7 @@ initialisation leaves after a few epochs or, now and then, not at all (README, n
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -39,6 +40,7 @@ def fit_bc(
     seed: int,
     history: list[dict],
     phase: str = "bc",
+    bar=None,
 ) -> BCFit:
     """``config.epochs`` epochs of ``train_bc`` from the best of ``config.restarts``
     initialisations. Initialisation ``c`` seeds torch with ``seed`` (c = 0) or
@@ -47,8 +49,13 @@ def fit_bc(
     optimiser ``config.optimizer`` builds; with one, this is a single run from
     ``torch.manual_seed(seed)``. Each
     trains the schedule's first ``config.restart_epochs`` epochs; the lowest last-epoch
-    ``train_loss`` (the first of equals) trains on. ``history`` gets the chosen run's epochs."""
+    ``train_loss`` (the first of equals) trains on. ``history`` gets the chosen run's epochs.
+    With ``config.ema_decay``, tried epochs that are not the whole schedule train the raw
+    weights (no average) and the rest of the schedule ends at the average of its own steps
+    (``train_bc``). ``bar``: a progress bar ``train_bc`` updates once an epoch, the tried
+    epochs of every initialisation included."""
     tried = config.restart_epochs if config.restarts > 1 else config.epochs
+    trial = config if tried == config.epochs else replace(config, ema_decay=0.0)
     runs, losses = [], []
     for c in range(config.restarts):
         torch.manual_seed(seed if c == 0 else int(np.random.SeedSequence([seed, c]).generate_state(1)[0]))
@@ -56,8 +63,8 @@ def fit_bc(
         opt = config.optimizer(policy)
         rng = np.random.default_rng([seed, 8] if c == 0 else [seed, 8, c])
         own: list[dict] = []
-        train_bc(policy, data, config, epochs=tried, opt=opt, rng=rng, history=own, phase=phase,
-                 schedule=(0, config.epochs))  # fmt: skip
+        train_bc(policy, data, trial, epochs=tried, opt=opt, rng=rng, history=own, phase=phase,
+                 schedule=(0, config.epochs), bar=bar)  # fmt: skip
         runs.append((policy, opt, rng, own))
         losses.append(own[-1]["train_loss"])
     chosen = int(np.argmin(losses))
@@ -65,5 +72,5 @@ def fit_bc(
     history.extend(own)
     if tried < config.epochs:
         train_bc(policy, data, config, epochs=config.epochs - tried, opt=opt, rng=rng, history=history,
-                 phase=phase, schedule=(tried, config.epochs))  # fmt: skip
+                 phase=phase, schedule=(tried, config.epochs), bar=bar)  # fmt: skip
     return BCFit(policy, opt, rng, chosen, losses)

@@ -90,7 +90,8 @@ class MissionBCConfig:
     trains on to ``epochs`` (best of several random restarts, chosen on the training data
     alone). 1: a single initialisation. Notebook 07's recurrent BC agent uses 3: its
     continuous loss starts on a plateau near 1.4 that an initialisation leaves after 2 to 9
-    epochs or, now and then, not within the 80 (README, notebook 07)."""
+    epochs or, now and then, not within the 80 (README, notebook 07). With ``ema_decay`` the
+    average covers the chosen initialisation's epochs after ``restart_epochs``."""
     restart_epochs: int = 8
     """Epochs each initialisation trains before ``fit_bc`` chooses (``restarts > 1``)."""
 
@@ -115,8 +116,6 @@ class MissionBCConfig:
                 raise ValueError(f"{name} must be a finite number >= 0, got {getattr(self, name)!r}")
         if self.restarts > 1 and not self.restart_epochs <= self.epochs:
             raise ValueError(f"restart_epochs must be at most epochs ({self.epochs}), got {self.restart_epochs!r}")
-        if self.restarts > 1 and self.ema_decay > 0:
-            raise ValueError("restarts > 1 with ema_decay > 0 is not supported: choose one of them")
 
     def optimizer(self, module: torch.nn.Module) -> torch.optim.Optimizer:
         """Adam over ``module``'s parameters at ``lr``, or AdamW with ``weight_decay`` > 0."""

@@ -21,6 +21,7 @@ from tqdm.auto import tqdm
 from visgail.env.constants import ACTION_TYPES, MAX_STEPS
 from visgail.env.games import GAME_CLASSES
 from visgail.learn.augment import symmetry_count
+from visgail.learn.bc_restarts import fit_bc
 from visgail.learn.checkpoint import config_from_dict, load_checkpoint, save_checkpoint
 from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
@@ -244,8 +245,10 @@ def run_all_games(
     Returns ``variant``, ``seed``, ``action_type``, ``config`` and ``budget`` (dicts),
     ``bc`` (``evaluate_games`` after BC), ``heldout`` (the same on held-out missions), for
     ``"film"`` also ``dagger`` and ``dagger_heldout`` (after the DAgger rounds) and
-    ``expert_queries`` (DAgger's labels; 0 for the others); ``history`` (per epoch) and
-    ``cpu_s``. With ``save_dir``, the BC policy's weights go to ``save_dir/bc.pt`` (and
+    ``expert_queries`` (DAgger's labels; 0 for the others); ``history`` (per epoch: the
+    chosen initialisation's) and ``cpu_s``; with ``budget.bc.restarts`` > 1 BC is
+    ``visgail.learn.bc_restarts.fit_bc``'s and ``restarts`` holds its ``chosen`` and ``losses``.
+    With ``save_dir``, the BC policy's weights go to ``save_dir/bc.pt`` (and
     the DAgger policy's to ``dagger.pt``), readable by ``load_mission_policy``. With
     ``policy_config``, the network is that instead of ``VARIANTS[variant]`` (a probe's
     change, ``tools/probe_all_games.py --set policy.FIELD=VALUE``; ``variant`` still
@@ -278,14 +281,23 @@ def run_all_games(
     opt = b.bc.optimizer(policy)
     history: list[dict] = []
     dagger = variant == "film"
-    total = b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
+    tried = (b.bc.restarts - 1) * b.bc.restart_epochs if b.bc.restarts > 1 else 0
+    total = tried + b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
     with tqdm(total=total, desc=f"{variant} {action_type} seed {seed}", unit="epoch", disable=not progress) as bar:
-        train_bc(policy, data, b.bc, epochs=b.bc.epochs, opt=opt, rng=rng, history=history, phase="bc", bar=bar)
+        if b.bc.restarts > 1:  # the best of several initialisations (one: the lines below, as before)
+            make = lambda: MissionPolicy(config, discrete=action_type == "discrete")  # noqa: E731
+            fit = fit_bc(make, data, b.bc, seed=seed, history=history, bar=bar)
+            policy, opt, rng = fit.policy, fit.opt, fit.rng
+            restarts = {"restarts": {"chosen": fit.chosen, "losses": fit.restart_losses}}
+        else:
+            restarts = {}
+            train_bc(policy, data, b.bc, epochs=b.bc.epochs, opt=opt, rng=rng, history=history, phase="bc", bar=bar)
         _save(policy, config, save_dir, "bc")
         out = {
             "bc": evaluate_games(policy, games, b.n_eval, **kw),
             "heldout": evaluate_games(policy, games, b.n_eval, heldout=True, **kw),
             "expert_queries": 0,
+            **restarts,
         }
         if dagger:
             demos = len(data.actions)
