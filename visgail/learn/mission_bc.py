@@ -91,7 +91,9 @@ class MissionBCConfig:
     alone). 1: a single initialisation. Notebook 07's recurrent BC agent uses 3: its
     continuous loss starts on a plateau near 1.4 that an initialisation leaves after 2 to 9
     epochs or, now and then, not within the 80 (README, notebook 07). With ``ema_decay`` the
-    average covers the chosen initialisation's epochs after ``restart_epochs``."""
+    average covers the chosen initialisation's epochs after ``restart_epochs``. Notebook 08's
+    agent (``run_all_games``) uses 1; a probe at 2 (6 epochs each, the summary-dropout
+    pointer, seeds 3 and 4; ``notebooks/08_probes.md``) left the plateau a first initialisation sat in."""
     restart_epochs: int = 8
     """Epochs each initialisation trains before ``fit_bc`` chooses (``restarts > 1``)."""
 

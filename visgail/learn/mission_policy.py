@@ -179,8 +179,9 @@ class MissionPolicyConfig:
     film_summary_dropout_games: tuple[int, ...] = ()
     """The games whose episodes ``film_summary_dropout`` applies to (training only: ``read``
     is then given each episode's game, which the policy's forward never sees); ``()``: every
-    game. The dropout is aimed at Game 2's ordered goals and costs Game 4 its corner
-    (``notebooks/08_probes.md``), so ``(2,)`` is its probe."""
+    game. Its probe at ``(2,)`` (dropout 0.5, 7e-4, 30 epochs, seeds 0 and 3;
+    ``notebooks/08_probes.md``): Game 2 at 1.06x and 1.03x, but Game 4 slower than with the
+    dropout on every game or none (1.66x, 1.85x), its episodes at a wrong corner ending at the cap."""
 
     def __post_init__(self) -> None:
         if self.conditioning not in CONDITIONINGS:
