@@ -490,8 +490,9 @@ def test_film_summary_dropout_games_drops_only_the_named_games_episodes():
     assert batch.games.tolist() == [2, 4]  # episode_loss hands them to read in training
     policy.train()
     episode_loss(policy, batch, 2, torch.optim.Adam(policy.parameters(), lr=1e-3))
+    match = r"film_summary_dropout_games must be a tuple of game numbers from \[1, 2, .*, 11\]"
     for bad in [(0,), (12,), 2, "2", (2.0,)]:
-        with pytest.raises(ValueError, match="film_summary_dropout_games must be a tuple of game numbers 1-11"):
+        with pytest.raises(ValueError, match=match):
             MissionPolicyConfig(memory=8, film_memory="positions", film_summary_dropout=0.5,
                                 film_summary_dropout_games=bad)  # fmt: skip
     with pytest.raises(ValueError, match="needs film_summary_dropout > 0"):

@@ -42,6 +42,7 @@ import torch.nn.functional as F
 from torch import nn
 from torch.distributions import Distribution
 
+from visgail.env.games import GAME_CLASSES
 from visgail.learn.keypoints import CellKeypointEncoder, map_features
 from visgail.learn.mission import MissionEncoder
 from visgail.learn.nets import action_distribution, trunk
@@ -210,8 +211,10 @@ class MissionPolicyConfig:
                 f"got {self.film_memory!r}"
             )
         games = self.film_summary_dropout_games
-        if isinstance(games, (str, int)) or not all(isinstance(g, int) and 1 <= g <= 11 for g in games):
-            raise ValueError(f"film_summary_dropout_games must be a tuple of game numbers 1-11, got {games!r}")
+        if isinstance(games, (str, int)) or not all(isinstance(g, int) and g in GAME_CLASSES for g in games):
+            raise ValueError(
+                f"film_summary_dropout_games must be a tuple of game numbers from {sorted(GAME_CLASSES)}, got {games!r}"
+            )
         if games and self.film_summary_dropout == 0:
             raise ValueError("film_summary_dropout_games needs film_summary_dropout > 0")
 
