@@ -268,7 +268,8 @@ def run_all_games(
     torch.manual_seed(seed)
     rng, gen = np.random.default_rng([seed, 8]), torch.Generator().manual_seed(seed)
     config = VARIANTS[variant] if policy_config is None else policy_config
-    policy = MissionPolicy(config, discrete=action_type == "discrete")
+    make = lambda: MissionPolicy(config, discrete=action_type == "discrete")  # noqa: E731
+    policy = make()  # the data's policy and (one initialisation) the one trained
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
@@ -285,7 +286,6 @@ def run_all_games(
     total = tried + b.bc.epochs + (b.bc.dagger_rounds * b.bc.dagger_epochs if dagger else 0)
     with tqdm(total=total, desc=f"{variant} {action_type} seed {seed}", unit="epoch", disable=not progress) as bar:
         if b.bc.restarts > 1:  # the best of several initialisations (one: the lines below, as before)
-            make = lambda: MissionPolicy(config, discrete=action_type == "discrete")  # noqa: E731
             fit = fit_bc(make, data, b.bc, seed=seed, history=history, bar=bar)
             policy, opt, rng = fit.policy, fit.opt, fit.rng
             restarts = {"restarts": {"chosen": fit.chosen, "losses": fit.restart_losses}}
