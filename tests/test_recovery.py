@@ -1,4 +1,4 @@
-"""Game 2's recovery episodes (``visgail.learn.recovery``), their untrained steps
+"""Games 2 and 4's recovery episodes (``visgail.learn.recovery``), their untrained steps
 (``Episodes.trained``) and notebook 08's use of them (``AllGamesBudget.recover``)."""
 
 from dataclasses import replace
@@ -14,16 +14,16 @@ from visgail.env.games import get_game
 from visgail.env.world import World
 from visgail.learn.mission_bc import Episodes, episode_loss
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
-from visgail.learn.recovery import backwards, recoveries, walk
+from visgail.learn.recovery import backwards, next_corner, recoveries, walk
 from visgail.studies.all_games import AllGamesBudget
 from visgail.studies.all_games_data import demonstrations
 
 SMALL = MissionPolicyConfig(keypoints=4, anchors=2, cell_hidden=8, embed=8, mission_hidden=16, mix_hidden=32, memory=4)
 
 
-def _data(n, tmp_path):
-    ds = expert_dataset(2, n, obs_type="image", action_type="discrete", seed=0, directory=str(tmp_path), progress=False)
-    return ds, [get_game(2).sample(seeding.np_random(i)[0]) for i in range(n)]
+def _data(n, tmp_path, game=2):
+    kw = dict(obs_type="image", action_type="discrete", seed=0, directory=str(tmp_path), progress=False)
+    return expert_dataset(game, n, **kw), [get_game(game).sample(seeding.np_random(i)[0]) for i in range(n)]
 
 
 def _cells(layout):
@@ -76,7 +76,7 @@ def test_a_recovery_goes_to_a_goal_out_of_turn_untrained_then_back_trained(tmp_p
 def test_recoveries_name_bad_input(tmp_path):
     ds, layouts = _data(3, tmp_path)
     rng = np.random.default_rng(0)
-    with pytest.raises(ValueError, match=r"recoveries takes only games \[2\]"):
+    with pytest.raises(ValueError, match=r"recoveries takes only games \[2, 4\], got game 3"):
         recoveries(replace(ds, meta=replace(ds.meta, game=3)), layouts, rng)
     with pytest.raises(ValueError, match="no DART labels"):
         recoveries(replace(ds, meta=replace(ds.meta, clean_labels=True)), layouts, rng)
@@ -84,6 +84,8 @@ def test_recoveries_name_bad_input(tmp_path):
         recoveries(ds, layouts[:1], rng)
     with pytest.raises(ValueError, match=r"recover must be \(\) or \('discrete',\)"):
         AllGamesBudget(recover=("continuous",))
+    with pytest.raises(ValueError, match=r"recover_games must be a tuple of games from \[2, 4\], got \(3,\)"):
+        AllGamesBudget(recover=("discrete",), recover_games=(3,))
 
 
 def test_untrained_steps_step_the_memory_but_carry_no_loss():
@@ -113,3 +115,57 @@ def test_recovery_versions_join_each_demonstrations_group(tmp_path):
     assert rec.trained[: len(plain.actions)].all() and not rec.trained.all()
     assert demonstrations(3, 4, recover=True, **kw).groups is None  # another game: ignored
     assert AllGamesBudget(recover=("discrete",)).recover == ("discrete",)
+
+
+def test_the_next_corner_is_the_far_corners_neighbour_nearer_goal0s_far_side():
+    assert next_corner((9, 9), (4, 3)) == (0, 9)  # (0, 9) 10 moves from (4, 3), (9, 0) 8
+    assert next_corner((9, 9), (3, 4)) == (9, 0)
+    assert next_corner((0, 0), (6, 5)) == (0, 9)
+    assert next_corner((9, 9), (4, 4)) == (9, 0)  # a tie (9 and 9): the first in CORNERS' order
+
+
+def test_a_game4_recovery_walks_to_the_next_corner_untrained_then_on_to_the_far_one_trained(tmp_path):
+    n = 30
+    ds, layouts = _data(n, tmp_path, game=4)
+    out, trained = recoveries(ds, layouts, np.random.default_rng(0))
+    assert out.n_trajectories == n and len(trained) == len(out.actions) and out.missions == ds.missions
+    red, changed = 0, 0
+    for i, lay in enumerate(layouts):
+        r, rec = (
+            slice(out.episode_starts[i], out.episode_starts[i + 1]),
+            slice(ds.episode_starts[i], ds.episode_starts[i + 1]),
+        )
+        w = World(get_game(4), 1, continuous=False)
+        w.place([0], [lay])
+        ends = [bool(w.move(np.asarray([m]))[0]) for m in out.actions[r]]
+        assert ends[-1] and not any(ends[:-1])  # success at the last move, not before
+        red += bool(lay.waypoints)
+        t = trained[r]
+        if t.all():  # green (nothing to visit) or no walk: kept as it was
+            np.testing.assert_array_equal(out.actions[r], ds.actions[rec])
+            continue
+        assert lay.waypoints  # only red trajectories change
+        changed += 1
+        far, (ys, xs) = tuple(lay.waypoints[0]), np.nonzero(lay.region)
+        wrong = next_corner(far, (int(xs[0]), int(ys[0])))
+        cells = [tuple(int(v) for v in p) for p in out.positions[r]]
+        resume = int(np.argmax(t))
+        assert not t[:resume].any() and t[resume:].all()  # one untrained walk, from the start
+        assert cells[0] == lay.agent and cells[resume] == wrong and far not in cells[:resume]
+        reach = resume + abs(far[0] - wrong[0]) + abs(far[1] - wrong[1])
+        assert cells[reach] == far  # on to the far corner by the shortest walk (along the edge) ...
+        old = [tuple(int(v) for v in p) for p in ds.positions[rec]]
+        np.testing.assert_array_equal(out.actions[r][reach:], ds.actions[rec][old.index(far) :])  # ... then as recorded
+    assert red >= n // 3 and changed >= red * 2 // 3
+
+
+def test_game4_recovery_versions_only_where_recover_games_names_it(tmp_path):
+    policy = MissionPolicy(SMALL, discrete=True)
+    kw = dict(action_type="discrete", seed=0, policy=policy, data_dir=str(tmp_path))
+    plain, rec = demonstrations(4, 6, **kw), demonstrations(4, 6, recover=True, **kw)
+    assert len(rec) == 2 * len(plain) and not rec.trained.all()
+    np.testing.assert_array_equal(rec.groups, np.tile(np.arange(len(plain)), 2))
+    budget = AllGamesBudget(recover=("discrete",))
+    assert budget.recovers(2, "discrete") and not budget.recovers(4, "discrete")  # Game 2 alone by default
+    assert not budget.recovers(2, "continuous")
+    assert replace(budget, recover_games=(4,)).recovers(4, "discrete")

@@ -1,5 +1,4 @@
-"""Game 2's demonstrations with a detour to a goal out of turn and the walk back (beyond the
-paper; notebook 08).
+"""Demonstrations with a mistake and its repair, for Games 2 and 4 (beyond the paper; notebook 08).
 
 Notebook 08's agent loses most of its Game 2 steps in a minority of episodes that go to a
 goal out of turn and walk back (``tools/detours.py``); the expert's demonstrations go in
@@ -13,15 +12,25 @@ mistakes drawn:
 - ``"first"``: ``S -> B``, a walk to the second goal (shown, not trained); ``B -> A``, the
   recorded ``A -> B`` leg walked backwards (trained); ``A -> B -> C`` as recorded (trained).
 
-A walk goes along one axis, then the other (the order drawn), and may not stand on the goal
-due next on its way (it would count as visited); a trajectory with no such walk for either
-mistake is kept as it is. Labels: a recorded leg walked backwards is a shortest path the other
-way, each move the opposite of a recorded one. The noisy expert walks shortest paths to its
-current target on this obstacle-free grid (its noise only picks among them), so these are moves
-it makes; the construction uses that property of the expert, not a query of it. The walk's
-moves are inputs only: the memory steps through them, the loss does not see them
+Game 4's agent, told by a red indicator to pass the corner farthest from Goal0 first, loses
+its steps in episodes that go to another corner (where Goal0 is on a middle row or column,
+the far corner turns on one cell) and do not walk on (``tools/detours.py``). From each red
+trajectory ``S -> F -> G`` (``F`` the far corner, ``G`` Goal0) ``recoveries`` builds
+``S -> W``, a walk to the corner ``W`` next farthest from ``G`` (shown, not trained);
+``W -> F``, the walk along the grid's edge between them (trained: the only shortest path,
+so the expert's own moves from ``W``); ``F -> G`` as recorded (trained). Green trajectories
+(no corner to visit) stay as they are.
+
+A walk goes along one axis, then the other (the order drawn), and may not stand on the
+waypoint due next on its way (it would count as visited); a trajectory with no such walk is
+kept as it is. Labels: a recorded leg walked backwards is a shortest path the other way,
+each move the opposite of a recorded one. The noisy expert walks shortest paths to its
+current target on these obstacle-free grids (its noise only picks among them), so these are
+moves it makes; the construction uses that property of the expert, not a query of it. The
+walk's moves are inputs only: the memory steps through them, the loss does not see them
 (``Episodes.trained``). Frames come from replaying the moves in the game's own world, as in
-``visgail.learn.translate``, and an episode that does not end exactly at its last move is not used.
+``visgail.learn.translate``, and an episode that does not end exactly at its last move is
+not used.
 """
 
 from __future__ import annotations
@@ -33,11 +42,12 @@ import numpy as np
 
 from visgail.env.constants import ACTION_DELTAS
 from visgail.env.datasets import ExpertDataset
-from visgail.env.games import Layout
+from visgail.env.games import CORNERS, Layout
 from visgail.learn.translate import replay, replay_world
 
-RECOVERABLE_GAMES: tuple[int, ...] = (2,)
-"""Games whose demonstrations ``recoveries`` takes: two waypoints and a one-cell last goal, no obstacle."""
+RECOVERABLE_GAMES: tuple[int, ...] = (2, 4)
+"""Games whose demonstrations ``recoveries`` takes: Game 2 (two waypoints and a one-cell last
+goal) and Game 4 (a corner to visit when red), neither with an obstacle."""
 MISTAKES: tuple[str, ...] = ("second", "first")
 Cell = tuple[int, int]
 
@@ -97,6 +107,44 @@ def _recover(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, 
             np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
 
 
+def next_corner(far: Cell, goal: Cell) -> Cell:
+    """The corner next farthest (Manhattan) from ``goal`` after ``far``: one of ``far``'s two
+    neighbours along the grid's edges (the first of ``CORNERS``' order where they tie)."""
+    near = [c for c in CORNERS.values() if (c[0] == far[0]) != (c[1] == far[1])]
+    return max(near, key=lambda c: abs(c[0] - goal[0]) + abs(c[1] - goal[1]))
+
+
+def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, x_first: bool):
+    """(moves, trained) of Game 4's episode with a walk to the next corner on one red
+    trajectory, or None where the walk stands on the far corner."""
+    far, goal = tuple(int(v) for v in layout.waypoints[0]), tuple(int(v[0]) for v in np.nonzero(layout.region)[::-1])
+    cells = [tuple(int(v) for v in p) for p in path]
+    wrong = next_corner(far, goal)
+    cells_to, to_moves = walk(cells[0], wrong, x_first)
+    if far in cells_to[1:] or far == cells[0]:
+        return None
+    _, on = walk(wrong, far, True)  # along one edge: either order is the same walk
+    f = cells.index(far)
+    parts = [(to_moves, False), (on, True), (list(moves[f:]), True)]
+    return (np.array([m for ms, _ in parts for m in ms], dtype=np.int64),
+            np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
+
+
+def _attempts(game: int, layout: Layout, path: np.ndarray, moves: np.ndarray, rng: np.random.Generator):
+    """The (moves, trained) candidates for one successful trajectory, in the order tried
+    (None where a walk stands on the waypoint due next); draws from ``rng`` only where there
+    is a mistake to make."""
+    if game == 2:
+        first, order = int(rng.integers(len(MISTAKES))), bool(rng.integers(2))
+        for mistake, x_first in [(MISTAKES[first], order), (MISTAKES[first], not order),
+                                 (MISTAKES[1 - first], order), (MISTAKES[1 - first], not order)]:  # fmt: skip
+            yield _recover(layout, path, moves, mistake, x_first)
+    elif layout.waypoints:  # Game 4, red
+        order = bool(rng.integers(2))
+        for x_first in (order, not order):
+            yield _corner_detour(layout, path, moves, x_first)
+
+
 def recoveries(
     dataset: ExpertDataset, layouts: Sequence[Layout], rng: np.random.Generator
 ) -> tuple[ExpertDataset, np.ndarray]:
@@ -117,10 +165,7 @@ def recoveries(
         path, moves = dataset.positions[rows], dataset.actions[rows]
         built = None
         if dataset.successes[i]:
-            first, order = int(rng.integers(len(MISTAKES))), bool(rng.integers(2))
-            for mistake, x_first in [(MISTAKES[first], order), (MISTAKES[first], not order),
-                                     (MISTAKES[1 - first], order), (MISTAKES[1 - first], not order)]:  # fmt: skip
-                out = _recover(layout, path, moves, mistake, x_first)
+            for out in _attempts(dataset.meta.game, layout, path, moves, rng):
                 if out is None:
                     continue
                 cells = _cells(layout.agent, out[0])

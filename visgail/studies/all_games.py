@@ -27,6 +27,7 @@ from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
 from visgail.learn.mission_env import MissionEnvPolicy, dagger_episodes
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
+from visgail.learn.recovery import RECOVERABLE_GAMES
 from visgail.learn.translate import TRANSLATABLE_GAMES
 from visgail.studies.all_games_data import HELDOUT, demonstrations, is_heldout, layout_seeds
 from visgail.studies.results import choose_budget
@@ -94,9 +95,12 @@ class AllGamesBudget:
     translations: int = 8
     """With ``translate``: the versions of each demonstration, itself included."""
     recover: tuple[str, ...] = ()
-    """Action types (discrete only) whose Game 2 demonstrations also come in a version with a
-    detour to a goal out of turn and the walk back (``demonstrations(recover=True)``,
-    ``visgail.learn.recovery``), one version of each drawn per epoch."""
+    """Action types (discrete only) whose demonstrations of ``recover_games`` also come in a
+    version with a mistake and its repair (``demonstrations(recover=True)``,
+    ``visgail.learn.recovery``: Game 2 a detour to a goal out of turn and the walk back, Game 4
+    a walk to the wrong corner and on to the far one), one version of each drawn per epoch."""
+    recover_games: tuple[int, ...] = (2,)
+    """With ``recover``: the games given recovery versions (a subset of ``RECOVERABLE_GAMES``)."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
@@ -119,6 +123,9 @@ class AllGamesBudget:
             raise ValueError(f"translate_games must be a tuple of games from {allowed}, got {self.translate_games!r}")
         if isinstance(self.recover, str) or not set(self.recover) <= {"discrete"}:
             raise ValueError(f"recover must be () or ('discrete',), got {self.recover!r}")
+        if isinstance(self.recover_games, (str, int)) or not set(self.recover_games) <= set(RECOVERABLE_GAMES):
+            allowed = list(RECOVERABLE_GAMES)
+            raise ValueError(f"recover_games must be a tuple of games from {allowed}, got {self.recover_games!r}")
         if isinstance(self.translations, bool) or not isinstance(self.translations, int) or self.translations < 1:
             raise ValueError(f"translations must be an integer >= 1, got {self.translations!r}")
 
@@ -126,6 +133,11 @@ class AllGamesBudget:
         """``demonstrations``' ``translations`` for ``game`` in ``action_type``: 1 (no moved
         copies) unless ``translate`` names it."""
         return self.translations if action_type in self.translate and game in self.translate_games else 1
+
+    def recovers(self, game: int, action_type: str) -> bool:
+        """``demonstrations``' ``recover`` for ``game`` in ``action_type``: whether ``recover``
+        names the action type and ``recover_games`` the game."""
+        return action_type in self.recover and game in self.recover_games
 
     def dart_kwargs(self, game: int, action_type: str) -> dict:
         """``demonstrations``' DART arguments for ``game``'s demonstrations in
@@ -273,7 +285,7 @@ def run_all_games(
     data = Episodes.concat(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
-                        translations=b.versions(g, action_type), recover=action_type in b.recover,
+                        translations=b.versions(g, action_type), recover=b.recovers(g, action_type),
                         **b.dart_kwargs(g, action_type),
                         swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip
