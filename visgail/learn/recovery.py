@@ -80,13 +80,16 @@ def backwards(cells: Sequence[Cell], moves: Sequence[int], end: Cell) -> tuple[l
     ]
 
 
+def _goal_cell(layout: Layout) -> Cell:
+    """The (x, y) of a one-cell last goal (``layout.region``'s only cell)."""
+    ys, xs = np.nonzero(layout.region)
+    return int(xs[0]), int(ys[0])
+
+
 def _recover(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, x_first: bool):
     """(moves, trained) of ``mistake``'s episode on one trajectory, or None where its walk
     stands on the goal due next."""
-    (a, b), c = (
-        (tuple(int(v) for v in w) for w in layout.waypoints),
-        tuple(int(v[0]) for v in np.nonzero(layout.region)[::-1]),
-    )
+    (a, b), c = (tuple(int(v) for v in w) for w in layout.waypoints), _goal_cell(layout)
     cells = [tuple(int(v) for v in p) for p in path]
     ia = cells.index(a)
     ib = cells.index(b, ia)
@@ -117,9 +120,9 @@ def next_corner(far: Cell, goal: Cell) -> Cell:
 def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, x_first: bool):
     """(moves, trained) of Game 4's episode with a walk to the next corner on one red
     trajectory, or None where the walk stands on the far corner."""
-    far, goal = tuple(int(v) for v in layout.waypoints[0]), tuple(int(v[0]) for v in np.nonzero(layout.region)[::-1])
+    far = tuple(int(v) for v in layout.waypoints[0])
     cells = [tuple(int(v) for v in p) for p in path]
-    wrong = next_corner(far, goal)
+    wrong = next_corner(far, _goal_cell(layout))
     cells_to, to_moves = walk(cells[0], wrong, x_first)
     if far in cells_to[1:] or far == cells[0]:
         return None

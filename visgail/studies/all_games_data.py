@@ -122,9 +122,10 @@ def demonstrations(
     the original; each episode and its ``k - 1`` moved versions form a group (with one
     renaming drawn, its renamings too), so an epoch shows one of them and costs the same.
     With ``recover`` (games in ``visgail.learn.recovery.RECOVERABLE_GAMES``, else ignored;
-    discrete moves without DART), one more version of each: the trajectory with a detour to a goal out of
-    turn and the walk back (``recoveries``, drawn from ``(seed, game, RECOVER_SEED)``; the
-    detour shown, not trained), grouped with the others the same way.
+    discrete moves without DART), one more version of each: the trajectory with a mistake and its
+    repair (``recoveries``, drawn from ``(seed, game, RECOVER_SEED)``: Game 2 a detour to a goal
+    out of turn and the walk back, Game 4 a walk to the wrong corner and on to the far one; the
+    mistake shown, not trained), grouped with the others the same way.
     With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
     noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``),
     with ``dart_keep_shortening`` only where its own move did not bring it nearer its target
