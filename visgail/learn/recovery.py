@@ -124,7 +124,7 @@ def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, x_first:
     cells = [tuple(int(v) for v in p) for p in path]
     wrong = next_corner(far, _goal_cell(layout))
     cells_to, to_moves = walk(cells[0], wrong, x_first)
-    if far in cells_to[1:] or far == cells[0]:
+    if far in cells_to[1:]:  # the start is never the corner: the layout takes it
         return None
     _, on = walk(wrong, far, True)  # along one edge: either order is the same walk
     f = cells.index(far)
