@@ -93,7 +93,8 @@ class MissionBCConfig:
     epochs or, now and then, not within the 80 (README, notebook 07). With ``ema_decay`` the
     average covers the chosen initialisation's epochs after ``restart_epochs``. Notebook 08's
     agent (``run_all_games``) uses 1; a probe at 2 (6 epochs each, the summary-dropout
-    pointer, seeds 3 and 4; ``notebooks/08_probes.md``) left the plateau a first initialisation sat in."""
+    pointer, seeds 0-4; ``notebooks/08_probes.md``) left the plateaus the first initialisations
+    of seeds 3 and 4 sat in."""
     restart_epochs: int = 8
     """Epochs each initialisation trains before ``fit_bc`` chooses (``restarts > 1``)."""
 

@@ -86,6 +86,12 @@ def _goal_cell(layout: Layout) -> Cell:
     return int(xs[0]), int(ys[0])
 
 
+def _join(parts: Sequence[tuple[Sequence[int], bool]]) -> tuple[np.ndarray, np.ndarray]:
+    """(moves, trained) of an episode made of ``parts``, each (its moves, whether they are trained)."""
+    return (np.array([m for ms, _ in parts for m in ms], dtype=np.int64),
+            np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
+
+
 def _recover(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, x_first: bool):
     """(moves, trained) of ``mistake``'s episode on one trajectory, or None where its walk
     stands on the goal due next."""
@@ -106,8 +112,7 @@ def _recover(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, 
             return None
         _, back = backwards(*legs[2], b)
         parts = [(wrong_moves, False), (back, True), (legs[2][1] + legs[3][1], True)]
-    return (np.array([m for ms, _ in parts for m in ms], dtype=np.int64),
-            np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
+    return _join(parts)
 
 
 def next_corner(far: Cell, goal: Cell) -> Cell:
@@ -129,8 +134,7 @@ def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, x_first:
     _, on = walk(wrong, far, True)  # along one edge: either order is the same walk
     f = cells.index(far)
     parts = [(to_moves, False), (on, True), (list(moves[f:]), True)]
-    return (np.array([m for ms, _ in parts for m in ms], dtype=np.int64),
-            np.array([t for ms, t in parts for _ in ms], dtype=bool))  # fmt: skip
+    return _join(parts)
 
 
 def _attempts(game: int, layout: Layout, path: np.ndarray, moves: np.ndarray, rng: np.random.Generator):
