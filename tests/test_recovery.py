@@ -86,6 +86,12 @@ def test_recoveries_name_bad_input(tmp_path):
         AllGamesBudget(recover=("continuous",))
     with pytest.raises(ValueError, match=r"recover_games must be a tuple of games from \[2, 4\], got \(3,\)"):
         AllGamesBudget(recover=("discrete",), recover_games=(3,))
+    for bad in (("corners",), (), ("corner", "corner"), "goal0"):
+        with pytest.raises(ValueError, match=r"corner_mistakes must be a non-empty tuple of distinct mistakes from "
+                           r"\['corner', 'goal0'\], got"):  # fmt: skip
+            AllGamesBudget(corner_mistakes=bad)
+    with pytest.raises(ValueError, match=r"corner_mistakes must be .* got \('wrong',\)"):
+        recoveries(ds, layouts, rng, corner_mistakes=("wrong",))
 
 
 def test_untrained_steps_step_the_memory_but_carry_no_loss():
@@ -157,6 +163,53 @@ def test_a_game4_recovery_walks_to_the_next_corner_untrained_then_on_to_the_far_
         old = [tuple(int(v) for v in p) for p in ds.positions[rec]]
         np.testing.assert_array_equal(out.actions[r][reach:], ds.actions[rec][old.index(far) :])  # ... then as recorded
     assert red >= n // 3 and changed >= red * 2 // 3
+
+
+def test_a_game4_goal0_recovery_walks_to_a_wrong_corner_and_goal0_untrained_then_back_trained(tmp_path):
+    n = 30
+    ds, layouts = _data(n, tmp_path, game=4)
+    out, trained = recoveries(ds, layouts, np.random.default_rng(0), corner_mistakes=("goal0",))
+    red, changed = 0, 0
+    for i, lay in enumerate(layouts):
+        r, rec = (
+            slice(out.episode_starts[i], out.episode_starts[i + 1]),
+            slice(ds.episode_starts[i], ds.episode_starts[i + 1]),
+        )
+        w = World(get_game(4), 1, continuous=False)
+        w.place([0], [lay])
+        ends = [bool(w.move(np.asarray([m]))[0]) for m in out.actions[r]]
+        assert ends[-1] and not any(ends[:-1])  # success at the last move, not before
+        red += bool(lay.waypoints)
+        t = trained[r]
+        if t.all():
+            np.testing.assert_array_equal(out.actions[r], ds.actions[rec])
+            continue
+        changed += 1
+        far, (ys, xs) = tuple(lay.waypoints[0]), np.nonzero(lay.region)
+        goal = (int(xs[0]), int(ys[0]))
+        wrong = next_corner(far, goal)
+        cells = [tuple(int(v) for v in p) for p in out.positions[r]]
+        resume = int(np.argmax(t))
+        assert not t[:resume].any() and t[resume:].all()  # one untrained walk, from the start ...
+        assert cells[0] == lay.agent and wrong in cells[:resume] and far not in cells[:resume]
+        assert cells[resume] == goal  # ... by the wrong corner to Goal0, where training resumes
+        old = [tuple(int(v) for v in p) for p in ds.positions[rec]]
+        leg = len(old) - old.index(far)  # the recorded far corner -> Goal0 leg
+        assert cells[resume + leg] == far  # back to the far corner by that leg, reversed ...
+        np.testing.assert_array_equal(out.actions[r][resume + leg :], ds.actions[rec][old.index(far) :])  # ... on
+    assert red >= n // 3 and changed >= red * 2 // 3
+    both, both_trained = recoveries(ds, layouts, np.random.default_rng(0), corner_mistakes=("corner", "goal0"))
+    kinds = []
+    for i, lay in enumerate(layouts):
+        t = both_trained[both.episode_starts[i] : both.episode_starts[i + 1]]
+        if not t.all():  # where training resumes: the wrong corner ("corner") or Goal0 ("goal0")
+            here, (ys, xs) = (
+                tuple(int(v) for v in both.positions[both.episode_starts[i] + int(np.argmax(t))]),
+                np.nonzero(lay.region),
+            )
+            kinds.append("goal0" if here == (int(xs[0]), int(ys[0])) else "corner")
+            assert kinds[-1] == "goal0" or here == next_corner(tuple(lay.waypoints[0]), (int(xs[0]), int(ys[0])))
+    assert {"corner", "goal0"} <= set(kinds)  # one of the two drawn per trajectory
 
 
 def test_game4_recovery_versions_only_where_recover_games_names_it(tmp_path):

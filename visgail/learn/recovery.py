@@ -19,7 +19,12 @@ trajectory ``S -> F -> G`` (``F`` the far corner, ``G`` Goal0) ``recoveries`` bu
 ``S -> W``, a walk to the corner ``W`` next farthest from ``G`` (shown, not trained);
 ``W -> F``, the walk along the grid's edge between them (trained: the only shortest path,
 so the expert's own moves from ``W``); ``F -> G`` as recorded (trained). Green trajectories
-(no corner to visit) stay as they are.
+(no corner to visit) stay as they are. That is the ``"corner"`` mistake
+(``CORNER_MISTAKES``); an agent that takes a wrong corner for the far one walks on to Goal0,
+which does not end its episode, and may stay about it until the 300-step cap, so the
+``"goal0"`` mistake goes on from ``W`` to Goal0: ``S -> W`` and ``W -> G``, walks (shown, not
+trained); ``G -> F``, the recorded ``F -> G`` leg walked backwards (trained); ``F -> G`` as
+recorded (trained). With both named, one is drawn per trajectory.
 
 A walk goes along one axis, then the other (the order drawn), and may not stand on the
 waypoint due next on its way (it would count as visited); a trajectory with no such walk is
@@ -49,6 +54,9 @@ RECOVERABLE_GAMES: tuple[int, ...] = (2, 4)
 """Games whose demonstrations ``recoveries`` takes: Game 2 (two waypoints and a one-cell last
 goal) and Game 4 (a corner to visit when red), neither with an obstacle."""
 MISTAKES: tuple[str, ...] = ("second", "first")
+CORNER_MISTAKES: tuple[str, ...] = ("corner", "goal0")
+"""Game 4's mistakes (the module docstring): a wrong corner, then on to the far one; or a
+wrong corner and Goal0, then back to the far corner."""
 Cell = tuple[int, int]
 
 
@@ -122,49 +130,65 @@ def next_corner(far: Cell, goal: Cell) -> Cell:
     return max(near, key=lambda c: abs(c[0] - goal[0]) + abs(c[1] - goal[1]))
 
 
-def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, x_first: bool):
-    """(moves, trained) of Game 4's episode with a walk to the next corner on one red
-    trajectory, or None where the walk stands on the far corner."""
-    far = tuple(int(v) for v in layout.waypoints[0])
+def _corner_detour(layout: Layout, path: np.ndarray, moves: np.ndarray, mistake: str, x_first: bool):
+    """(moves, trained) of Game 4's episode with ``mistake`` (``CORNER_MISTAKES``) on one red
+    trajectory, or None where a walk stands on the far corner."""
+    far, goal = tuple(int(v) for v in layout.waypoints[0]), _goal_cell(layout)
     cells = [tuple(int(v) for v in p) for p in path]
-    wrong = next_corner(far, _goal_cell(layout))
+    wrong = next_corner(far, goal)
     cells_to, to_moves = walk(cells[0], wrong, x_first)
     if far in cells_to[1:]:  # the start is never the corner: the layout takes it
         return None
-    _, on = walk(wrong, far, True)  # along one edge: either order is the same walk
     f = cells.index(far)
-    parts = [(to_moves, False), (on, True), (list(moves[f:]), True)]
-    return _join(parts)
+    if mistake == "corner":
+        _, on = walk(wrong, far, True)  # along one edge: either order is the same walk
+        return _join([(to_moves, False), (on, True), (list(moves[f:]), True)])
+    to_goal, goal_moves = walk(wrong, goal, x_first)
+    if far in to_goal:
+        return None
+    _, back = backwards(cells[f:], list(moves[f:]), goal)
+    return _join([(to_moves + goal_moves, False), (back, True), (list(moves[f:]), True)])
 
 
-def _attempts(game: int, layout: Layout, path: np.ndarray, moves: np.ndarray, rng: np.random.Generator):
+def _attempts(game: int, layout: Layout, path: np.ndarray, moves: np.ndarray, rng: np.random.Generator,
+              corner_mistakes: Sequence[str]):  # fmt: skip
     """The (moves, trained) candidates for one successful trajectory, in the order tried
     (None where a walk stands on the waypoint due next); draws from ``rng`` only where there
-    is a mistake to make."""
+    is a mistake to make (Game 4's mistake only where ``corner_mistakes`` names more than one)."""
     if game == 2:
         first, order = int(rng.integers(len(MISTAKES))), bool(rng.integers(2))
         for mistake, x_first in [(MISTAKES[first], order), (MISTAKES[first], not order),
                                  (MISTAKES[1 - first], order), (MISTAKES[1 - first], not order)]:  # fmt: skip
             yield _recover(layout, path, moves, mistake, x_first)
     elif layout.waypoints:  # Game 4, red
+        first = int(rng.integers(len(corner_mistakes))) if len(corner_mistakes) > 1 else 0
+        kinds = [*corner_mistakes[first:], *corner_mistakes[:first]]
         order = bool(rng.integers(2))
-        for x_first in (order, not order):
-            yield _corner_detour(layout, path, moves, x_first)
+        for mistake in kinds:
+            for x_first in (order, not order):
+                yield _corner_detour(layout, path, moves, mistake, x_first)
 
 
 def recoveries(
-    dataset: ExpertDataset, layouts: Sequence[Layout], rng: np.random.Generator
+    dataset: ExpertDataset,
+    layouts: Sequence[Layout],
+    rng: np.random.Generator,
+    *,
+    corner_mistakes: Sequence[str] = ("corner",),
 ) -> tuple[ExpertDataset, np.ndarray]:
     """``dataset`` with each successful trajectory replaced by a recovery episode (the module
     docstring; the mistake and the walk's axis order drawn from ``rng``, the other tried where
     the first walk stands on the goal due next), and ``trained`` ``(rows,)`` bool: whether each
     row's action is trained. A trajectory without one stays as it is, all trained.
+    ``corner_mistakes``: Game 4's mistakes to draw from (a non-empty subset of
+    ``CORNER_MISTAKES``; the others tried, in turn, where a walk stands on the far corner).
 
     ``layouts[i]``: the layout trajectory ``i`` started from. ``dataset``: an image dataset of a
     game in ``RECOVERABLE_GAMES`` with discrete moves that are the moves taken; anything else
     raises a ``ValueError``."""
     if dataset.meta.game not in RECOVERABLE_GAMES:
         raise ValueError(f"recoveries takes only games {list(RECOVERABLE_GAMES)}, got game {dataset.meta.game}")
+    corner_mistakes = check_corner_mistakes(corner_mistakes)
     world = replay_world(dataset, layouts, "recoveries")
     obs, acts, pos, trained, starts = [], [], [], [], [0]
     for i, layout in enumerate(layouts):
@@ -172,7 +196,7 @@ def recoveries(
         path, moves = dataset.positions[rows], dataset.actions[rows]
         built = None
         if dataset.successes[i]:
-            for out in _attempts(dataset.meta.game, layout, path, moves, rng):
+            for out in _attempts(dataset.meta.game, layout, path, moves, rng, corner_mistakes):
                 if out is None:
                     continue
                 cells = _cells(layout.agent, out[0])
@@ -188,6 +212,23 @@ def recoveries(
                   positions=np.concatenate(pos).astype(dataset.positions.dtype),
                   episode_starts=np.asarray(starts, dtype=dataset.episode_starts.dtype))  # fmt: skip
     return out, np.concatenate(trained)
+
+
+def check_corner_mistakes(corner_mistakes) -> tuple[str, ...]:
+    """``corner_mistakes`` as a tuple, or a ``ValueError`` naming ``CORNER_MISTAKES`` where it
+    is not a non-empty tuple of them without repeats."""
+    kinds = (corner_mistakes,) if isinstance(corner_mistakes, str) else tuple(corner_mistakes)
+    if (
+        isinstance(corner_mistakes, str)
+        or not kinds
+        or len(set(kinds)) < len(kinds)
+        or not set(kinds) <= set(CORNER_MISTAKES)
+    ):
+        raise ValueError(
+            f"corner_mistakes must be a non-empty tuple of distinct mistakes from {list(CORNER_MISTAKES)}, "
+            f"got {corner_mistakes!r}"
+        )
+    return kinds
 
 
 def _cells(start: Cell, moves: np.ndarray) -> np.ndarray:

@@ -27,7 +27,7 @@ from visgail.learn.evaluate import EVAL_SEED, evaluate, expert_policy
 from visgail.learn.mission_bc import Episodes, MissionBCConfig, train_bc
 from visgail.learn.mission_env import MissionEnvPolicy, dagger_episodes
 from visgail.learn.mission_policy import MissionPolicy, MissionPolicyConfig
-from visgail.learn.recovery import RECOVERABLE_GAMES
+from visgail.learn.recovery import RECOVERABLE_GAMES, check_corner_mistakes
 from visgail.learn.translate import TRANSLATABLE_GAMES
 from visgail.studies.all_games_data import HELDOUT, demonstrations, is_heldout, layout_seeds
 from visgail.studies.results import choose_budget
@@ -101,6 +101,10 @@ class AllGamesBudget:
     a walk to the wrong corner and on to the far one), one version of each drawn per epoch."""
     recover_games: tuple[int, ...] = (2,)
     """With ``recover``: the games given recovery versions (a subset of ``RECOVERABLE_GAMES``)."""
+    corner_mistakes: tuple[str, ...] = ("corner",)
+    """With Game 4 in ``recover_games``: its mistakes, one drawn per red trajectory
+    (``visgail.learn.recovery.CORNER_MISTAKES``: ``"corner"``, a wrong corner and on to the far
+    one; ``"goal0"``, a wrong corner and Goal0, then back to the far one)."""
     bc: MissionBCConfig = MissionBCConfig()
 
     def __post_init__(self) -> None:
@@ -126,6 +130,7 @@ class AllGamesBudget:
         if isinstance(self.recover_games, (str, int)) or not set(self.recover_games) <= set(RECOVERABLE_GAMES):
             allowed = list(RECOVERABLE_GAMES)
             raise ValueError(f"recover_games must be a tuple of games from {allowed}, got {self.recover_games!r}")
+        check_corner_mistakes(self.corner_mistakes)
         if isinstance(self.translations, bool) or not isinstance(self.translations, int) or self.translations < 1:
             raise ValueError(f"translations must be an integer >= 1, got {self.translations!r}")
 
@@ -286,6 +291,7 @@ def run_all_games(
         [demonstrations(g, b.n_demos, action_type=action_type, seed=seed, policy=policy, mirror=b.mirror,
                         transpose=b.transpose, rename=b.rename_goals, every_renaming=b.every_renaming,
                         translations=b.versions(g, action_type), recover=b.recovers(g, action_type),
+                        corner_mistakes=b.corner_mistakes,
                         **b.dart_kwargs(g, action_type),
                         swap=action_type in b.swap_cues, data_dir=data_dir) for g in games]
     )  # fmt: skip

@@ -98,6 +98,7 @@ def demonstrations(
     every_renaming: bool = False,
     translations: int = 1,
     recover: bool = False,
+    corner_mistakes: tuple[str, ...] = ("corner",),
     dart_noise_std: float | None = None,
     dart_keep_shortening: bool = False,
     swap: bool = False,
@@ -124,7 +125,8 @@ def demonstrations(
     With ``recover`` (games in ``visgail.learn.recovery.RECOVERABLE_GAMES``, else ignored;
     discrete moves without DART), one more version of each: the trajectory with a mistake and its
     repair (``recoveries``, drawn from ``(seed, game, RECOVER_SEED)``: Game 2 a detour to a goal
-    out of turn and the walk back, Game 4 a walk to the wrong corner and on to the far one; the
+    out of turn and the walk back, Game 4 a walk to the wrong corner and on to the far one (or with
+    ``corner_mistakes`` naming ``"goal0"``, on to Goal0 and back to the far one); the
     mistake shown, not trained), grouped with the others the same way.
     With ``dart_noise_std``, DART demonstrations: the expert rolled out with that
     noise and labelled with its noise-free moves (``generate_dataset(clean_labels=True)``),
@@ -158,7 +160,8 @@ def demonstrations(
     rng = np.random.default_rng([seed, game, TRANSLATE_SEED])
     sources = [(ds, None)] + [(translate(ds, layouts, rng), None) for _ in range(translations - 1)]
     if recover:
-        sources.append(recoveries(ds, layouts, np.random.default_rng([seed, game, RECOVER_SEED])))
+        sources.append(recoveries(ds, layouts, np.random.default_rng([seed, game, RECOVER_SEED]),
+                                  corner_mistakes=corner_mistakes))  # fmt: skip
     versions = [_augmented(d, game, layouts, keep, policy, trained=m, **augment) for d, m in sources]
     own = [np.arange(len(v)) if v.groups is None else v.groups for v in versions]  # the same in every version
     return Episodes.concat([replace(v, groups=None) for v in versions], groups=np.concatenate(own))
