@@ -33,3 +33,12 @@ def torch_threads(seed: int) -> dict:
     import torch
 
     return {"seed": seed, "loaded_before": loaded, "threads": torch.get_num_threads()}
+
+
+def mark_and_sleep(seed: int, marker_dir: str) -> dict:
+    """Write this worker's pid to ``marker_dir/<seed>.pid``, then sleep far longer than a test."""
+    import time
+
+    (Path(marker_dir) / f"{seed}.pid").write_text(str(os.getpid()))
+    time.sleep(600)
+    return {"seed": seed}

@@ -201,6 +201,48 @@ def test_idle_workers_leave_quietly_on_an_interrupt_and_the_next_sweep_gets_fres
     assert "Traceback" not in capfd.readouterr().err
 
 
+def _running(pid: int) -> bool:
+    """Whether process ``pid`` exists and has not exited (a zombie, exited but not yet
+    reaped by whoever adopted it, counts as exited)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] not in ("Z", "X")
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads process states from /proc")
+def test_a_worker_whose_sweep_process_is_killed_stops_instead_of_computing_on(tmp_path):
+    """A sweep killed by a signal to its pid alone (``kill PID``, ``pkill -f``) leaves no
+    worker running its job for nobody."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    jobs = [{"seed": s, "marker_dir": str(tmp_path)} for s in (0, 1)]
+    code = (
+        f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
+        "from sweep_jobs import mark_and_sleep\n"
+        "from visgail.studies.sweep import run_sweep\n"
+        f"run_sweep(mark_and_sleep, {jobs!r}, cache_dir=None, workers=2, progress=False)\n"
+    )
+    sweep = subprocess.Popen([sys.executable, "-c", code])
+    markers, deadline = [tmp_path / f"{s}.pid" for s in (0, 1)], time.monotonic() + 120
+    while not all(m.exists() for m in markers) and time.monotonic() < deadline and sweep.poll() is None:
+        time.sleep(0.1)
+    assert all(m.exists() for m in markers), "the workers never started their jobs"
+    time.sleep(0.1)  # the pids are written in full
+    workers = [int(m.read_text()) for m in markers]
+    assert sweep.pid not in workers and all(_running(w) for w in workers)  # the jobs run in workers
+    os.kill(sweep.pid, signal.SIGKILL)
+    sweep.wait()
+    deadline = time.monotonic() + 30
+    while any(_running(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_running(w) for w in workers), "an orphaned worker is still running its job"
+
+
 def test_no_module_outside_the_plots_imports_them():
     """``code_version`` leaves ``visgail/plots`` out: that is sound only while no module
     a result can come from imports it."""

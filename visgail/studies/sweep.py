@@ -22,7 +22,10 @@ can run their >= 5 seeds per variant on both cores and survive interruption:
   checkpoint folder from ``job_key`` starts a fresh one) instead of reading results the
   old code made. Results made by older code stay on disk, unread: delete ``runs/`` to
   reclaim the space. It covers the CPU kernels asked of torch too
-  (``visgail.kernels.requested_kernels``): AVX2 and AVX-512 kernels give other numbers.
+  (``visgail.kernels.requested_kernels``): AVX2 and AVX-512 kernels give other numbers;
+- a worker whose sweep process is gone (killed alone, by a signal to its pid rather than
+  its process group) exits within about ``ORPHAN_POLL_S``, its running job unfinished,
+  instead of computing on for nobody.
 
 ``fn`` must be importable by its module path (a library function, not a notebook
 lambda), take JSON-serialisable keyword arguments and return a JSON-serialisable dict.
@@ -35,6 +38,8 @@ import hashlib
 import json
 import os
 import signal
+import threading
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
@@ -135,9 +140,23 @@ def _on_interrupt(signum: int, frame: Any) -> None:
     os._exit(130)
 
 
+ORPHAN_POLL_S: float = 1.0
+"""Seconds between a worker's checks that the process that started it is still there."""
+
+
+def _leave_when_orphaned(parent: int) -> None:
+    # A sweep killed from outside (a SIGTERM or SIGKILL to its process alone, not its group)
+    # would leave its spawned workers computing jobs whose results nobody can receive: the
+    # worker's parent changes (to a reaper) when its own dies, and the worker then exits
+    while os.getppid() == parent:
+        time.sleep(ORPHAN_POLL_S)
+    os._exit(1)
+
+
 def _init_worker() -> None:
     use_one_torch_thread()
     signal.signal(signal.SIGINT, _on_interrupt)
+    threading.Thread(target=_leave_when_orphaned, args=(os.getppid(),), daemon=True, name="orphan-watch").start()
 
 
 def _call(fn: Callable, job: dict[str, Any]) -> dict:
