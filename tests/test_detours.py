@@ -80,7 +80,7 @@ def test_the_command_runs_a_saved_policy(tmp_path, capsys, one_thread):
     assert detours.main([str(tmp_path / "bc.pt"), "--n", "4", "--greedy", "--expert"]) == 0
     out = capsys.readouterr().out
     assert out.count("(most likely action)") == 2 and "red episodes on Goal0 before the corner" in out
-    assert "expert (discrete): n 4, success 100.0%" in out
+    assert "expert (discrete): n 4, success 100.0%" in out and "failed episodes (the cap): 0, 0%" in out
 
 
 @pytest.mark.parametrize(
@@ -158,3 +158,30 @@ def test_the_expert_never_goes_to_another_corner_first():
     assert c["central"]["n"] + c["elsewhere"]["n"] == s["red"]["n"] > 0
     assert c["central"]["other"] == c["elsewhere"]["other"] == 0 and c["central"]["success"] is None
     assert "0 of" in detours._corner_line(c) and "middle row or column" in detours._corner_line(c)
+
+
+def test_a_failed_game4_episode_is_named_by_what_went_wrong():
+    """Goal0 at (4, 5), far corner (9, 0), start (9, 3): by way of (9, 9) is another corner;
+    stopping at (9, 1), next to the far corner, a near miss; pacing on Goal0 neither."""
+    layout = _red_layout((9, 3))
+    assert detours.failure_kind(layout, _walk((9, 3), (9, 9)) + [(9, 9)] * 10) == "other_corner"
+    assert detours.failure_kind(layout, _walk((9, 3), (9, 1)) + [(9, 1)] * 10) == "near_miss"
+    assert detours.failure_kind(layout, _walk((9, 3), (4, 5)) + [(4, 5), (4, 4)] * 5) == "other"
+    green = detours.Layout(layout.objects, layout.agent, (), layout.region, "")
+    assert detours.failure_kind(green, [(9, 3)]) == "other"
+
+
+def test_failures_count_their_share_of_the_steps_and_game4_their_time_by_goal0():
+    layout = _red_layout((9, 3))
+    pacing = (_walk((9, 3), (4, 5)) + [(4, 5), (4, 4)] * 150)[:300]  # 7 cells to Goal0, then 293 on it or beside it
+    done = _walk((9, 3), (9, 0))
+    steps, ok = np.array([300, len(done), len(done)]), np.array([False, True, True])
+    f = detours.failures(4, [layout] * 3, [pacing, done, done], steps, ok)
+    assert f["n"] == 1 and f["steps_share"] == pytest.approx(300 / 306)
+    assert f["kinds"] == {"other_corner": 0, "near_miss": 0, "other": 1}
+    assert len(pacing) == 300 and f["near_goal0"] == pytest.approx(294 / 300)  # the walk's last cell, (4, 4), too
+    none = detours.failures(2, [layout] * 2, [done, done], steps[1:], ok[1:])
+    assert none == {"n": 0, "steps_share": 0.0}
+    assert "failed episodes (the cap): 1, 98% of all the steps (other corner 0, near miss 0, other 1)" in (
+        detours._failure_line(f)
+    )

@@ -3,23 +3,24 @@
     python tools/detours.py runs/08_all_games_from_pixels_and_text/runs/full/film_discrete/seed0/bc.pt [...]
         [--games 2 4] [--n 500] [--layouts fresh|train --seed S] [--greedy] [--expert]
 
-Every game's target is an ordered list of waypoints, then a region
-(``visgail.env.games``). On each layout a policy runs one episode (the 300-step cap,
-sampled actions from seed 0, and with ``--greedy`` also the most likely action); its
-path is cut where it first stands on each waypoint in turn, and each *leg* (start to
-waypoint 1, ..., last waypoint to the region) is measured against that leg's fewest
-discrete moves (the Manhattan distance; ``Layout.optimal_moves`` is their sum). Printed per
-policy and game: success, mean steps, the fewest moves, and per leg its mean extra moves
-and the share of episodes with more than ``DETOUR`` extra (failed episodes count up to
-the leg they did not finish). Game 4 (the indicator: red means the far corner first) is
-also split by the indicator's colour, with the red episodes that stepped on Goal0 before
-the corner (the wrong plan, repaired by walking on), and those that went to another corner
-first (off the shortest way to the far one), apart for Goal0 on one of the grid's two middle
-rows or columns (``central``: there the far corner turns on one cell of Goal0's place) and
-elsewhere, with their success. For games with waypoints a second
-line says how concentrated the extra moves are (the worst 10% of episodes' share) and how
-often the episodes more than ``DETOUR`` over the fewest stood on a target before its turn
-or came back onto one already passed (``order_errors``).
+Every game's target is an ordered list of waypoints, then a region (``visgail.env.games``).
+On each layout a policy runs one episode (the 300-step cap, sampled actions from seed 0, and
+with ``--greedy`` also the most likely action); its path is cut where it first stands on
+each waypoint in turn, and each *leg* (start to waypoint 1, ..., last waypoint to the
+region) is measured against that leg's fewest discrete moves (the Manhattan distance;
+``Layout.optimal_moves`` is their sum). Printed per policy and game: success, mean steps,
+the fewest moves, and per leg its mean extra moves and the share of episodes with more than
+``DETOUR`` extra (failed episodes count up to the leg they did not finish), and the failed
+episodes' share of all the steps. Game 4 (the indicator: red means the far corner first) is
+also split by the indicator's colour, with the red episodes that stepped on Goal0 before the
+corner (the wrong plan, repaired by walking on), and those that went to another corner first
+(off the shortest way to the far one), apart for Goal0 on one of the grid's two middle rows
+or columns (``central``: there the far corner turns on one cell of Goal0's place) and
+elsewhere, with their success, and its failed episodes by kind (``FAILURE_KINDS``) with the
+share of their steps spent on Goal0 or next to it. For games with waypoints a second line
+says how concentrated the extra moves are (the worst 10% of episodes' share) and how often
+the episodes more than ``DETOUR`` over the fewest stood on a target before its turn or came
+back onto one already passed (``order_errors``).
 
 ``--layouts fresh``: notebook 08's evaluation layouts (``layout_seeds`` from
 ``EVAL_SEED``, held-out missions excluded); ``--layouts train``: the layouts of seed
@@ -129,8 +130,8 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
     """``policy`` for one episode on each layout ``seeds`` of ``game``: ``success``,
     ``steps`` and ``fewest`` (means), ``legs`` (per leg: ``extra``, its mean over the
     episodes that finished it, and ``detours``, the share of those with more than
-    ``DETOUR``), and for Game 4 ``red`` / ``green`` (the same by the indicator's colour)
-    with ``red_goal_first`` (red episodes that stood on Goal0 before the corner) and
+    ``DETOUR``), ``failures`` (see ``failures``), and for Game 4 ``red`` / ``green`` (the
+    same by the indicator's colour) with ``red_goal_first`` (red episodes that stood on Goal0 before the corner) and
     ``red_other_corner`` (``"central"`` and ``"elsewhere"``, by Goal0's place: ``n`` red
     episodes, ``other`` of them at another corner first, their ``success``); for games
     with waypoints, ``order``: ``worst_tenth`` (the share of all extra moves in the worst 10%
@@ -159,6 +160,7 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
         }
 
     out = summary(list(range(len(seeds))))
+    out["failures"] = failures(game, rec.layouts, rec.paths, res.steps, res.successes)
     if get_game(game).max_waypoints:
         extra = res.steps - np.array([lay.optimal_moves() for lay in rec.layouts])
         out["order"] = _order(rec.layouts, rec.paths, extra.astype(float))
@@ -173,6 +175,39 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
             other = [i for i in rows if other_corner_first(rec.layouts[i], rec.paths[i])]
             ok = float(res.successes[other].mean()) if other else None
             out["red_other_corner"][part] = {"n": len(rows), "other": len(other), "success": ok}
+    return out
+
+
+FAILURE_KINDS: tuple[str, ...] = ("other_corner", "near_miss", "other")
+"""Game 4's failed episodes with a corner to visit, by what went wrong before the cap: at
+another corner first (``other_corner_first``), else next to the far corner without standing
+on it (``near_miss``), else ``other`` (green layouts' failures count as ``other``)."""
+
+
+def failure_kind(layout: Layout, path: list[tuple[int, int]]) -> str:
+    """The ``FAILURE_KINDS`` entry of a failed Game 4 episode's ``path``."""
+    if not layout.waypoints:
+        return "other"
+    far = tuple(layout.waypoints[0])
+    if other_corner_first(layout, path):
+        return "other_corner"
+    if far not in path and any(_manhattan(c, far) == 1 for c in path):
+        return "near_miss"
+    return "other"
+
+
+def failures(game: int, layouts: list[Layout], paths: list, steps: np.ndarray, successes: np.ndarray) -> dict[str, Any]:
+    """The failed episodes (those that reached the cap): ``n``, and ``steps_share``, their
+    share of all the steps taken (each counts its steps, the cap, in the mean steps); for
+    Game 4 also ``kinds`` (``FAILURE_KINDS`` to counts) and ``near_goal0``, the share of the
+    failed episodes' steps taken on Goal0 or next to it (None without a failure)."""
+    bad = [i for i, ok in enumerate(successes) if not ok]
+    out: dict[str, Any] = {"n": len(bad), "steps_share": float(steps[bad].sum() / steps.sum()) if bad else 0.0}
+    if game == 4:
+        kinds = [failure_kind(layouts[i], paths[i]) for i in bad]
+        out["kinds"] = {k: kinds.count(k) for k in FAILURE_KINDS}
+        cells = [(c, _goal0(layouts[i])) for i in bad for c in paths[i]]
+        out["near_goal0"] = float(np.mean([_manhattan(c, g) <= 1 for c, g in cells])) if cells else None
     return out
 
 
@@ -239,6 +274,15 @@ def _corner_line(c: dict[str, dict[str, Any]]) -> str:
             f"column, {part(c['elsewhere'])} elsewhere")  # fmt: skip
 
 
+def _failure_line(f: dict[str, Any]) -> str:
+    line = f"failed episodes (the cap): {f['n']}, {100 * f['steps_share']:.0f}% of all the steps"
+    if "kinds" in f:
+        kinds = ", ".join(f"{k.replace('_', ' ')} {n}" for k, n in f["kinds"].items())
+        near = "" if f["near_goal0"] is None else f"; {100 * f['near_goal0']:.0f}% of their steps on or next to Goal0"
+        line += f" ({kinds}){near}"
+    return line
+
+
 def _order_line(o: dict[str, Any]) -> str:
     pct = lambda v: "-" if v is None else f"{100 * v:.0f}%"  # noqa: E731
     return (f"worst 10% of episodes: {pct(o['worst_tenth'])} of the extra moves; {pct(o['detoured'])} over "
@@ -282,6 +326,7 @@ def main(argv: list[str] | None = None) -> int:
         for name, make, action_type in rows:
             s = detours(make(), game, seeds, action_type=action_type)
             print("  " + _line(f"{name} ({action_type})", s))
+            print("    " + _failure_line(s["failures"]))
             if "order" in s:
                 print("    " + _order_line(s["order"]))
             if game == 4:
