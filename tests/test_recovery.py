@@ -130,21 +130,25 @@ def test_the_next_corner_is_the_far_corners_neighbour_nearer_goal0s_far_side():
     assert next_corner((9, 9), (4, 4)) == (9, 0)  # a tie (9 and 9): the first in CORNERS' order
 
 
+def _game4_versions(out, ds, layouts):
+    """Per Game 4 trajectory: its layout and its slices in ``out`` and in ``ds``, after checking
+    that ``out``'s version, replayed, succeeds at its last move and not before."""
+    for i, lay in enumerate(layouts):
+        r = slice(out.episode_starts[i], out.episode_starts[i + 1])
+        w = World(get_game(4), 1, continuous=False)
+        w.place([0], [lay])
+        ends = [bool(w.move(np.asarray([m]))[0]) for m in out.actions[r]]
+        assert ends[-1] and not any(ends[:-1])  # success at the last move, not before
+        yield lay, r, slice(ds.episode_starts[i], ds.episode_starts[i + 1])
+
+
 def test_a_game4_recovery_walks_to_the_next_corner_untrained_then_on_to_the_far_one_trained(tmp_path):
     n = 30
     ds, layouts = _data(n, tmp_path, game=4)
     out, trained = recoveries(ds, layouts, np.random.default_rng(0))
     assert out.n_trajectories == n and len(trained) == len(out.actions) and out.missions == ds.missions
     red, changed = 0, 0
-    for i, lay in enumerate(layouts):
-        r, rec = (
-            slice(out.episode_starts[i], out.episode_starts[i + 1]),
-            slice(ds.episode_starts[i], ds.episode_starts[i + 1]),
-        )
-        w = World(get_game(4), 1, continuous=False)
-        w.place([0], [lay])
-        ends = [bool(w.move(np.asarray([m]))[0]) for m in out.actions[r]]
-        assert ends[-1] and not any(ends[:-1])  # success at the last move, not before
+    for lay, r, rec in _game4_versions(out, ds, layouts):
         red += bool(lay.waypoints)
         t = trained[r]
         if t.all():  # green (nothing to visit) or no walk: kept as it was
@@ -170,15 +174,7 @@ def test_a_game4_goal0_recovery_walks_to_a_wrong_corner_and_goal0_untrained_then
     ds, layouts = _data(n, tmp_path, game=4)
     out, trained = recoveries(ds, layouts, np.random.default_rng(0), corner_mistakes=("goal0",))
     red, changed = 0, 0
-    for i, lay in enumerate(layouts):
-        r, rec = (
-            slice(out.episode_starts[i], out.episode_starts[i + 1]),
-            slice(ds.episode_starts[i], ds.episode_starts[i + 1]),
-        )
-        w = World(get_game(4), 1, continuous=False)
-        w.place([0], [lay])
-        ends = [bool(w.move(np.asarray([m]))[0]) for m in out.actions[r]]
-        assert ends[-1] and not any(ends[:-1])  # success at the last move, not before
+    for lay, r, rec in _game4_versions(out, ds, layouts):
         red += bool(lay.waypoints)
         t = trained[r]
         if t.all():
