@@ -199,12 +199,11 @@ def test_a_game4_goal0_recovery_walks_to_a_wrong_corner_and_goal0_untrained_then
     for i, lay in enumerate(layouts):
         t = both_trained[both.episode_starts[i] : both.episode_starts[i + 1]]
         if not t.all():  # where training resumes: the wrong corner ("corner") or Goal0 ("goal0")
-            here, (ys, xs) = (
-                tuple(int(v) for v in both.positions[both.episode_starts[i] + int(np.argmax(t))]),
-                np.nonzero(lay.region),
-            )
-            kinds.append("goal0" if here == (int(xs[0]), int(ys[0])) else "corner")
-            assert kinds[-1] == "goal0" or here == next_corner(tuple(lay.waypoints[0]), (int(xs[0]), int(ys[0])))
+            here = tuple(int(v) for v in both.positions[both.episode_starts[i] + int(np.argmax(t))])
+            (ys, xs) = np.nonzero(lay.region)
+            goal = (int(xs[0]), int(ys[0]))
+            kinds.append("goal0" if here == goal else "corner")
+            assert kinds[-1] == "goal0" or here == next_corner(tuple(lay.waypoints[0]), goal)
     assert {"corner", "goal0"} <= set(kinds)  # one of the two drawn per trajectory
 
 

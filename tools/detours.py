@@ -131,9 +131,9 @@ def detours(policy: EnvPolicy, game: int, seeds: list[int], *, action_type: str)
     ``steps`` and ``fewest`` (means), ``legs`` (per leg: ``extra``, its mean over the
     episodes that finished it, and ``detours``, the share of those with more than
     ``DETOUR``), ``failures`` (see ``failures``), and for Game 4 ``red`` / ``green`` (the
-    same by the indicator's colour) with ``red_goal_first`` (red episodes that stood on Goal0 before the corner) and
-    ``red_other_corner`` (``"central"`` and ``"elsewhere"``, by Goal0's place: ``n`` red
-    episodes, ``other`` of them at another corner first, their ``success``); for games
+    same by the indicator's colour) with ``red_goal_first`` (red episodes that stood on Goal0
+    before the corner) and ``red_other_corner`` (``"central"`` and ``"elsewhere"``, by Goal0's
+    place: ``n`` red episodes, ``other`` of them at another corner first, their ``success``); for games
     with waypoints, ``order``: ``worst_tenth`` (the share of all extra moves in the worst 10%
     of episodes), ``detoured`` (the share of episodes more than ``DETOUR`` over the fewest
     moves) and, among those, ``early`` and ``back`` (``order_errors``), with
