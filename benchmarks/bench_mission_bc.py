@@ -10,10 +10,17 @@ alternating blocks of Adam steps in one process, and prints the ratio.
 
 Setting: notebook 08's agent (``VARIANTS["film"]``, discrete actions), one seed's training
 set (``--demos`` demonstrations of each of the 11 games, 8 symmetries each), notebook 08's
-``BUDGETS["full"].bc`` (8 episodes a batch, 32-step truncation, ``repeat_states`` 0.25), one
-torch thread (notebook 08's workers run one each). Times are this process's CPU time, so
-other processes on a shared machine slow them less than the wall clock. Writes
+``BUDGETS["full"].bc`` (16 episodes a batch since run d, 32-step truncation, ``repeat_states``
+0.25), one torch thread (notebook 08's workers run one each). Times are this process's CPU
+time, so other processes on a shared machine slow them less than the wall clock. Writes
 ``benchmarks/results/mission_bc.json``.
+
+With ``--profile N``, ``N`` more batches (stored once) run under ``torch.profiler`` and the
+script prints where their CPU time goes: the operators (forward and backward) by self time,
+each with its inputs' shapes (the leading, batch, dimension written ``N``), and the same time
+summed by the trailing shape of each operator's largest input, which names the tensor family
+(``(4, 16, 100)``: the nearest-instance summaries' anchors x maps x cells; ``(16, 100)``: the
+score maps; ``(100, 32)``: the per-cell features). The JSON then holds ``profile``.
 """
 
 from __future__ import annotations
@@ -46,8 +53,9 @@ def stored_frames(batch: EpisodeBatch) -> int:
     return len(distinct_states(batch.steps, batch.cells.shape[1])[0])
 
 
-def measure(demos: int, blocks: int, block: int, seed: int = 0) -> dict:
-    """``blocks`` alternating pairs of ``block`` batches each way; medians of ms per batch."""
+def measure(demos: int, blocks: int, block: int, seed: int = 0, profile: int = 0) -> dict:
+    """``blocks`` alternating pairs of ``block`` batches each way; medians of ms per batch;
+    with ``profile`` > 0 also ``profile_batches`` of that many more batches (``profile``)."""
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     bc = BUDGETS["full"].bc
@@ -74,6 +82,10 @@ def measure(demos: int, blocks: int, block: int, seed: int = 0) -> dict:
     shown = sum(int(b.mask.numel()) for b in batches) / block
     stored = sum(stored_frames(b) for b in batches) / block
     once, each = statistics.median(times["once"]), statistics.median(times["framewise"])
+    extra = {}
+    if profile:
+        more = [data.batch(order[(block + i) % len(order)], repeat=bc.repeat_states, rng=rng) for i in range(profile)]
+        extra["profile"] = profile_batches(policy, opt, more, bc.tbptt)
     return {
         "ms_per_batch_once": once,
         "ms_per_batch_framewise": each,
@@ -85,7 +97,38 @@ def measure(demos: int, blocks: int, block: int, seed: int = 0) -> dict:
                     bc.batch_episodes, "tbptt": bc.tbptt, "repeat_states": bc.repeat_states, "torch_threads": 1},
         "cpu": platform.processor() or platform.machine(),
         "load_1min": os.getloadavg()[0],
+        **extra,
     }  # fmt: skip
+
+
+def _family(shapes: list) -> tuple:
+    """The trailing dimensions (all but the first) of the largest of an operator's input shapes."""
+    dims = [tuple(x) for x in shapes if isinstance(x, list) and x and all(isinstance(d, int) for d in x)]
+    return max(dims, key=lambda d: (int(np.prod(d)), len(d)))[1:] if dims else ()
+
+
+def profile_batches(policy, opt, batches: list[EpisodeBatch], tbptt: int, top: int = 15) -> dict:
+    """Self CPU time of ``batches``' Adam steps under ``torch.profiler``: ``total_ms``, the
+    ``top`` rows by operator and tensor family (``_family``) and the ``top`` families, each with
+    ``ms`` and ``share`` of the total, largest first."""
+    from torch.profiler import ProfilerActivity, profile
+
+    with profile(activities=[ProfilerActivity.CPU], record_shapes=True) as prof:
+        for b in batches:
+            episode_loss(policy, b, tbptt, opt)
+    rows: dict[tuple, float] = {}
+    families: dict[tuple, float] = {}
+    for e in prof.key_averages(group_by_input_shape=True):
+        fam = _family(e.input_shapes)
+        rows[(e.key, fam)] = rows.get((e.key, fam), 0.0) + e.self_cpu_time_total / 1e3
+        families[fam] = families.get(fam, 0.0) + e.self_cpu_time_total / 1e3
+    total = sum(rows.values())
+
+    def listed(d: dict, n: int) -> list[dict]:
+        items = sorted(d.items(), key=lambda kv: -kv[1])[:n]
+        return [{"key": str(k), "ms": v, "share": v / total} for k, v in items]
+
+    return {"batches": len(batches), "total_ms": total, "ops": listed(rows, top), "families": listed(families, top)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -93,18 +136,31 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--demos", type=int, default=100, help="demonstrations per game (notebook 08: 100)")
     p.add_argument("--blocks", type=int, default=3, help="alternating pairs of timed blocks")
     p.add_argument("--block", type=int, default=100, help="batches (Adam steps on 8 episodes) per block")
+    p.add_argument("--profile", type=int, default=0, metavar="N", help="then profile N batches (0: no profile)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = p.parse_args(argv)
     for name in ("demos", "blocks", "block"):
         if getattr(args, name) < 1:
             p.error(f"--{name} must be >= 1, got {getattr(args, name)}")
-    r = measure(args.demos, args.blocks, args.block)
+    if args.profile < 0:
+        p.error(f"--profile must be >= 0, got {args.profile}")
+    r = measure(args.demos, args.blocks, args.block, profile=args.profile)
     f = r["frames_through_network_per_batch"]
     print(
         f"notebook 08 BC, 1 thread: {r['ms_per_batch_once']:.1f} ms a batch with each state through the network "
         f"once ({f['once']:.0f} frames), {r['ms_per_batch_framewise']:.1f} ms once per showing ({f['framewise']:.0f}"
         f" frames): {r['speedup']:.2f}x; {r['batches_per_epoch']} batches an epoch; load {r['load_1min']:.1f}"
     )
+    if "profile" in r:
+        prof = r["profile"]
+        print(f"profile of {prof['batches']} batches, {prof['total_ms']:.0f} ms of self CPU time:")
+        for title, part in (
+            ("operators (largest input's shape after the batch)", "ops"),
+            ("by tensor family", "families"),
+        ):
+            print(f"  {title}:")
+            for row in prof[part]:
+                print(f"    {row['share'] * 100:5.1f}%  {row['ms']:8.1f} ms  {row['key']}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_write(args.out, "w") as f:
         f.write(json.dumps(r, indent=2) + "\n")

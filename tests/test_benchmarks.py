@@ -106,9 +106,16 @@ def test_bench_train_writes_its_json(tmp_path):
 def test_bench_mission_bc_writes_its_json(tmp_path):
     out = tmp_path / "mission_bc.json"
     cmd = [sys.executable, str(ROOT / "benchmarks" / "bench_mission_bc.py"), "--demos", "5", "--blocks", "1",
-           "--block", "4", "--out", str(out)]  # fmt: skip
-    subprocess.run(cmd, check=True, capture_output=True, timeout=300)
+           "--block", "4", "--profile", "2", "--out", str(out)]  # fmt: skip
+    printed = subprocess.run(cmd, check=True, capture_output=True, text=True, timeout=300).stdout
     data = json.loads(out.read_text())
+    prof = data["profile"]
+    assert prof["batches"] == 2 and prof["total_ms"] > 0 and "by tensor family" in printed
+    for part in ("ops", "families"):
+        shares = [row["share"] for row in prof[part]]
+        assert shares == sorted(shares, reverse=True) and 0 < sum(shares) <= 1 + 1e-9
+    # the nearest-instance summaries' (B, anchors, maps, cells) tensors are one of the families
+    assert "(4, 16, 100)" in [row["key"] for row in prof["families"]]
     frames = data["frames_through_network_per_batch"]
     assert 0 < frames["once"] < frames["framewise"]  # repeated states are computed once
     assert data["speedup"] > 0 and len(data["ms_per_batch"]["once"]) == 1
