@@ -17,8 +17,8 @@ time, so other processes on a shared machine slow them less than the wall clock.
 
 With ``--profile N``, ``N`` more batches (stored once) run under ``torch.profiler`` and the
 script prints where their CPU time goes: the operators (forward and backward) by self time,
-each with its inputs' shapes (the leading, batch, dimension written ``N``), and the same time
-summed by the trailing shape of each operator's largest input, which names the tensor family
+each with the trailing shape of its largest input (all but the batch dimension), and the same
+time summed by that shape alone, which names the tensor family
 (``(4, 16, 100)``: the nearest-instance summaries' anchors x maps x cells; ``(16, 100)``: the
 score maps; ``(100, 32)``: the per-cell features). The JSON then holds ``profile``.
 """
@@ -55,7 +55,7 @@ def stored_frames(batch: EpisodeBatch) -> int:
 
 def measure(demos: int, blocks: int, block: int, seed: int = 0, profile: int = 0) -> dict:
     """``blocks`` alternating pairs of ``block`` batches each way; medians of ms per batch;
-    with ``profile`` > 0 also ``profile_batches`` of that many more batches (``profile``)."""
+    with ``profile`` > 0 also ``"profile"``: ``profile_batches`` of that many more batches."""
     torch.set_num_threads(1)
     torch.manual_seed(seed)
     bc = BUDGETS["full"].bc
@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--demos", type=int, default=100, help="demonstrations per game (notebook 08: 100)")
     p.add_argument("--blocks", type=int, default=3, help="alternating pairs of timed blocks")
-    p.add_argument("--block", type=int, default=100, help="batches (Adam steps on 8 episodes) per block")
+    p.add_argument("--block", type=int, default=100, help="batches (Adam steps on notebook 08's 16 episodes) per block")
     p.add_argument("--profile", type=int, default=0, metavar="N", help="then profile N batches (0: no profile)")
     p.add_argument("--out", type=Path, default=DEFAULT_OUT)
     args = p.parse_args(argv)
