@@ -116,12 +116,13 @@ def profile_batches(policy, opt, batches: list[EpisodeBatch], tbptt: int, top: i
     with profile(activities=[ProfilerActivity.CPU], record_shapes=True) as prof:
         for b in batches:
             episode_loss(policy, b, tbptt, opt)
-    rows: dict[tuple, float] = {}
-    families: dict[tuple, float] = {}
+    rows: dict[tuple, float] = {}  # (operator, family) -> ms
     for e in prof.key_averages(group_by_input_shape=True):
-        fam = _family(e.input_shapes)
-        rows[(e.key, fam)] = rows.get((e.key, fam), 0.0) + e.self_cpu_time_total / 1e3
-        families[fam] = families.get(fam, 0.0) + e.self_cpu_time_total / 1e3
+        key = (e.key, _family(e.input_shapes))
+        rows[key] = rows.get(key, 0.0) + e.self_cpu_time_total / 1e3
+    families: dict[tuple, float] = {}
+    for (_, fam), ms in rows.items():
+        families[fam] = families.get(fam, 0.0) + ms
     total = sum(rows.values())
 
     def listed(d: dict, n: int) -> list[dict]:
